@@ -202,7 +202,8 @@ def lubricated_law(dry: MeshLaw, w: np.ndarray, film_thickness: np.ndarray, fric
     dry : MeshLaw
         The dry law of the same mesh (positions, relief, backlash).
     w : ndarray (n_w,)
-        Uniform load-per-width grid [N/m].
+        Geometric load-per-width grid [N/m]: positive, with a constant ratio w[k+1] / w[k] (the kernel reads it
+        in log w, so that the light loads, where the film changes fastest, are resolved).
     film_thickness, friction_per_width, film_compliance : ndarray (n_x, n_w)
         h_c [m], signed friction per width [N/m], 1/k_oil [m/N].
     tooth_stiffness : ndarray (n_x,), optional
@@ -236,8 +237,8 @@ def lubricated_law(dry: MeshLaw, w: np.ndarray, film_thickness: np.ndarray, fric
             raise ValueError(f"{name} must have shape {shape} (positions x loads), {np.shape(table)} was given")
         if not np.all(np.isfinite(table)):
             raise ValueError(f"{name} must be finite everywhere")
-    if w.size > 1 and not np.allclose(np.diff(w), w[1] - w[0]):
-        raise ValueError("w must be a uniform grid")
+    if w.size > 1 and not (np.all(w > 0) and np.allclose(np.diff(np.log(w)), np.log(w[1] / w[0]), rtol=1e-9)):
+        raise ValueError("w must be a geometric grid (positive, with a constant ratio w[k+1] / w[k])")
     k = dry.tooth_stiffness if tooth_stiffness is None else np.asarray(tooth_stiffness, dtype=float)
     mu = dry.friction_coefficient if keep_boundary_friction else np.zeros_like(dry.friction_coefficient)
     return replace(dry, w=w, tooth_stiffness=k, friction_coefficient=mu,

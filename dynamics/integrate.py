@@ -27,7 +27,7 @@ becomes non-finite or leaves a 10 mm bound stops the run with :class:`Instabilit
 
 Load counters: at the first RK stage of every recorded step, each tooth pair on the path of contact of a
 lubricated mesh is classified by the load per width w it reads the tables with (columns ``L_*``): inside the
-mesh's w grid, below it (0 < w < w_0), above it (w > w_0 + (n_w - 1) dw) or entering (w = 0: the pair carried no
+mesh's w grid, below it (0 < w < w_0), above it (w > w_0 exp((n_w - 1) dlw)) or entering (w = 0: the pair carried no
 load on the previous step, e.g. it has just come into contact). The tables clamp w to the grid, so below and above
 are loads the tables do not resolve. Counting reads the state only; it changes no result.
 """
@@ -78,7 +78,7 @@ class KernelArrays(NamedTuple):
     ktab: np.ndarray  #: tooth stiffness k_t(x), (nm, nx) [N/m]
     rtab: np.ndarray  #: profile modification e(x), (nm, nx) [m]
     mutab: np.ndarray  #: signed boundary friction coefficient, (nm, nx) [-]
-    wgrid: np.ndarray  #: first load w0 [N/m], step dw [N/m] and size n_w of each mesh's w grid, (nm, 3)
+    wgrid: np.ndarray  #: first load w0 [N/m], log step dlw [-] and size n_w of each mesh's geometric w grid, (nm, 3)
     hctab: np.ndarray  #: film thickness, (nm, nx, nw) [m]
     fwtab: np.ndarray  #: signed friction per width, (nm, nx, nw) [N/m]
     cotab: np.ndarray  #: film compliance, (nm, nx, nw) [m/N]
@@ -144,7 +144,18 @@ def _interp(table, m, x, x0, dx, nx):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _interp2(table, m, x, x0, dx, nx, w, w0, dw, nw):
+def _load_position(w, w0, dlw, nw):
+    """Fractional index of load ``w`` on a geometric grid w0 exp(k dlw), k = 0..nw-1, clamped to the grid (a load
+    w <= w0, an entering pair's w = 0 included, reads the first node)."""
+    if w <= w0 or dlw <= 0.0:
+        return 0.0
+    s = math.log(w / w0) / dlw
+    return s if s < nw - 1 else nw - 1.0
+
+
+@nb.njit(cache=True, fastmath=_FAST)
+def _interp2(table, m, x, x0, dx, nx, s, nw):
+    """Bilinear interpolation of ``table[m]`` at position x (uniform grid x0 + i dx) and load index s."""
     r = (x - x0) / dx
     if r < 0.0:
         r = 0.0
@@ -152,11 +163,6 @@ def _interp2(table, m, x, x0, dx, nx, w, w0, dw, nw):
         r = nx - 1.0
     i = min(int(r), nx - 2) if nx > 1 else 0
     f = r - i if nx > 1 else 0.0
-    s = (w - w0) / dw if dw > 0 else 0.0
-    if s < 0.0:
-        s = 0.0
-    if s > nw - 1:
-        s = nw - 1.0
     k = min(int(s), nw - 2) if nw > 1 else 0
     g = s - k if nw > 1 else 0.0
     i1 = i + 1 if nx > 1 else i
@@ -212,7 +218,7 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab):
             x0 = prm[m, P_X0]
             dx = prm[m, P_DX]
             w0 = wgrid[m, 0]
-            dw = wgrid[m, 1]
+            dlw = wgrid[m, 1]
             nw = int(wgrid[m, 2])
             for j in range(int(prm[m, P_NPAIR])):
                 s = (ph + j) * pitch
@@ -225,11 +231,13 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab):
                 gap = hb
                 fw = 0.0
                 w = 0.0
+                sw = 0.0
                 if lub:
                     w = wstate[m, j]
-                    hc = _interp2(hctab, m, x, x0, dx, nx, w, w0, dw, nw)
-                    co = _interp2(cotab, m, x, x0, dx, nx, w, w0, dw, nw)
-                    fw = _interp2(fwtab, m, x, x0, dx, nx, w, w0, dw, nw)
+                    sw = _load_position(w, w0, dlw, nw)
+                    hc = _interp2(hctab, m, x, x0, dx, nx, sw, nw)
+                    co = _interp2(cotab, m, x, x0, dx, nx, sw, nw)
+                    fw = _interp2(fwtab, m, x, x0, dx, nx, sw, nw)
                     k = 1.0 / (1.0 / k + co)
                     gap = hb - hc
                 cj = cm * k / kref
@@ -238,7 +246,7 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab):
                     sq = prm[m, P_SQZ]
                     if sq > 0.0 and lub and (w > 0.0 or prm[m, P_SQE] > 0.0):
                         # the film in series with the pair's springs: k_total^2 (c/k^2) per width times width
-                        cs = k * k * _interp2(sqtab, m, x, x0, dx, nx, w, w0, dw, nw) / width
+                        cs = k * k * _interp2(sqtab, m, x, x0, dx, nx, sw, nw) / width
                         cj = cs if sq > 1.5 else cj + cs
                 f = 0.0
                 c = d - gap - e
@@ -271,20 +279,20 @@ def _count_loads(t, s_, wstate, counts, extremes):
             continue
         ph = s_.fm * t + prm[m, P_PHASE]
         ph = ph - math.floor(ph)
-        w0, dw, nw = wgrid[m, 0], wgrid[m, 1], wgrid[m, 2]
+        w0, dlw, nw = wgrid[m, 0], wgrid[m, 1], wgrid[m, 2]
+        w_top = w0 * math.exp(dlw * (nw - 1.0))  # the last node of the geometric grid
         for j in range(int(prm[m, P_NPAIR])):
             if (ph + j) * prm[m, P_PITCH] > prm[m, P_LEN]:
                 continue
             w = wstate[m, j]
-            r = (w - w0) / dw if dw > 0 else 0.0  # the clamping of _interp2
             if w == 0.0:
                 counts[m, L_ENTERING] += 1
                 continue
             extremes[m, 0] = min(extremes[m, 0], w)
             extremes[m, 1] = max(extremes[m, 1], w)
-            if r < 0.0:
+            if w < w0:
                 counts[m, L_BELOW] += 1
-            elif r > nw - 1:
+            elif w > w_top * (1.0 + 1e-12):
                 counts[m, L_ABOVE] += 1
             else:
                 counts[m, L_INSIDE] += 1

@@ -83,7 +83,7 @@ class LubricationGrid:
 
     pair: str
     x: np.ndarray  #: positions on the line of action [m], shape (n_x,)
-    w: np.ndarray  #: uniform load-per-width grid [N/m], shape (n_w,)
+    w: np.ndarray  #: geometric load-per-width grid [N/m], shape (n_w,)
     R: np.ndarray  #: reduced radius at x [m]
     u_e: np.ndarray  #: entrainment speed at x [m/s]
     srr: np.ndarray  #: slide-to-roll ratio at x [-]
@@ -109,7 +109,7 @@ class TabulatedLubrication:
         Positions along the path of contact at which the predictor is evaluated (interpolated onto the dry
         law's positions).
     n_w : int
-        Loads of the uniform w grid.
+        Loads of the geometric w grid (constant ratio from the box's lightest to its heaviest load).
     w_max : float, optional
         Upper end of the w grid [N/m]; default the predictor's training box (``box_``) or 4 times the static
         load per width of a single pair.
@@ -148,7 +148,7 @@ class TabulatedLubrication:
         predictor,
         *,
         n_x: int = 41,
-        n_w: int = 25,
+        n_w: int = 49,
         w_max: float | None = None,
         film: bool = True,
         film_stiffness: bool = True,
@@ -284,7 +284,7 @@ class TabulatedLubrication:
         else:
             w_hi = 4.0 * static_w
         w_lo = float(box[0][_COLUMN["w"]]) if box is not None else 0.05 * static_w
-        w = np.linspace(w_lo, max(w_hi, 1.01 * w_lo), self.n_w)
+        w = np.geomspace(w_lo, max(w_hi, 1.01 * w_lo), self.n_w)
         columns = {"R": np.repeat(reduced, w.size), "srr": np.repeat(srr, w.size), "u_e": np.repeat(u_e, w.size),
                    "w": np.tile(w, x.size)}
         X = np.column_stack([columns[name] for name in INPUTS])

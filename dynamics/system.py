@@ -187,7 +187,7 @@ def kernel_arrays(model: PlanetaryModel, laws: list[MeshLaw], mesh_frequency: fl
             if law.compliance_rate is not None:
                 sqtab = np.zeros((nm, nx, nw)) if sqtab is None else sqtab
                 sqtab[m, :, :n_w] = law.compliance_rate
-            wgrid[m] = float(law.w[0]), float(law.w[1] - law.w[0]) if n_w > 1 else 0.0, n_w
+            wgrid[m] = float(law.w[0]), float(np.log(law.w[1] / law.w[0])) if n_w > 1 else 0.0, n_w
     gf0, gf1 = _friction_vectors(model)
     return KernelArrays(minv=1.0 / model.mass, K=K, C=C, H=model.projection.copy(), GF0=gf0, GF1=gf1, prm=prm,
                         fm=mesh_frequency, ktab=ktab, rtab=rtab, mutab=mutab, wgrid=wgrid, hctab=hctab, fwtab=fwtab,

@@ -70,7 +70,7 @@ class GP(Surrogate):
     asinh_for : sequence of str
         Outputs whose GP sees the ``asinh_inputs`` transform (``friction``, whose Eyring rise at srr = 0 it
         straightens); the GPs of the other outputs (``h_c``, smooth in srr) see those inputs on a linear scale.
-    log_inputs, asinh_inputs, log_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
+    log_inputs, asinh_inputs, log_outputs, per_load_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
         Shared parameters, as are ``input_names`` and ``output_names``: see
         :class:`surrogates.protocol.Surrogate` (defaults: log of R, u_e, w and of positive outputs, asinh of srr).
     """
@@ -81,7 +81,7 @@ class GP(Surrogate):
     def __init__(self, kernel="matern52", noise=True, trend="linear", n_restarts=3,
                  length_scale_bounds=(1e-2, 1e3), noise_bounds=(1e-12, 1e-1), jitter=1e-10, random_state=0,
                  theta0=None, n_threads=1, asinh_for=("friction",), log_inputs="auto", asinh_inputs="auto",
-                 log_outputs="auto", mirror_input=None,
+                 log_outputs="auto", per_load_outputs="auto", mirror_input=None,
                  odd_outputs=("friction",), extrapolation="warn", box=None, box_tol=1e-6, input_names=None,
                  output_names=None):
         self._store_params(locals())
@@ -244,6 +244,8 @@ class GP(Surrogate):
                 T[:, j] += self._trend_matrix(self.X_train_[j, :n_orig]) @ self.beta_[:, j]
         V = T * self.y_std_ + self.y_mean_
         Y = np.where(self.log_outputs_, np.exp(np.where(self.log_outputs_, V, 0.0)), V)
+        if np.any(self.per_load_outputs_):  # the stored inputs are those of every output: take the first's load
+            Y = self._per_load(Y, None, np.multiply, load=self._load_from_scaled(self.X_train_[0, :n_orig]))
         return Y[:, 0] if self.y_1d_ else Y
 
     _STATE = ("X_train_", "alpha_", "L_", "theta_", "beta_", "n_rows_", "uses_asinh_", "linear_center_",

@@ -71,7 +71,7 @@ class MLP(Surrogate):
     n_threads : int or None
         CPU threads torch uses while training (restored afterwards); one is fastest for networks this small
         and keeps the result independent of the machine's core count. None leaves torch's setting.
-    log_inputs, asinh_inputs, log_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
+    log_inputs, asinh_inputs, log_outputs, per_load_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
         Shared parameters, as are ``input_names`` and ``output_names``: see :class:`surrogates.protocol.Surrogate`.
     """
 
@@ -81,7 +81,8 @@ class MLP(Surrogate):
     def __init__(self, hidden=(64, 64, 64), activation="silu", learning_rate=3e-3, weight_decay=0.0,
                  max_epochs=1500, patience=300, lbfgs_steps=50, validation_fraction=0.15, batch_size=None,
                  random_state=0, device="cpu", dtype="float64", n_threads=1, log_inputs="auto",
-                 asinh_inputs="auto", log_outputs="auto", mirror_input=None, odd_outputs=("friction",),
+                 asinh_inputs="auto", log_outputs="auto", per_load_outputs="auto", mirror_input=None,
+                 odd_outputs=("friction",),
                  extrapolation="warn", box=None, box_tol=1e-6, input_names=None, output_names=None):
         self._store_params(locals())
 

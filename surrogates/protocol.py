@@ -6,6 +6,7 @@ conventions (``__init__`` only stores its keyword arguments, ``fit`` returns ``s
 in ``_``) and does the work every family shares:
 
 - optional log transform of positive inputs (``R``, ``u_e``, ``w``) and outputs (``h_c`` spans decades);
+- optional modelling of an output per unit load (``friction`` as the traction coefficient ``friction / w``);
 - scaling of the (transformed) inputs to [-1, 1] and standardisation of the (transformed) outputs;
 - the box the model was trained on and the extrapolation policy (``"warn"``, ``"raise"`` or ``"ignore"``);
 - the fitted state as a dictionary of plain numpy arrays (:meth:`Surrogate.get_state`), which the registry
@@ -34,6 +35,7 @@ from .transforms import (
     asinh_scales,
     column_names,
     log_mask,
+    per_load_mask,
 )
 
 __all__ = [
@@ -89,6 +91,11 @@ class Surrogate(RegressorMixin, BaseEstimator):
     log_outputs : {"auto", None} or sequence of str/int
         Outputs modelled in log space (predictions are exponentiated back). ``"auto"``: every output that is
         positive in the training data (``h_c``; not the signed ``friction``).
+    per_load_outputs : {"auto", None} or sequence of str
+        Outputs modelled per unit load: the model is fitted to ``y / w`` and its predictions (and standard
+        deviations) are multiplied by the query's ``w``. ``"auto"``:
+        :data:`surrogates.transforms.PER_LOAD_OUTPUT_DEFAULTS` (``friction``, modelled as the traction
+        coefficient) when ``w`` is an input positive in the training data.
     mirror_input : str or None
         Input whose sign flip is a symmetry of the data, e.g. ``"srr"`` for a contact of two identical solids
         (swapping the surfaces flips the sliding direction): the training set is augmented by its mirror
@@ -152,6 +159,9 @@ class Surrogate(RegressorMixin, BaseEstimator):
         if np.any(both):
             raise ValueError(f"inputs {[self.input_names_[i] for i in np.flatnonzero(both)]} are asked for both a "
                              f"log and an asinh transform; choose one")
+        self.per_load_outputs_, self.load_column_ = per_load_mask(
+            getattr(self, "per_load_outputs", None), self.input_names_, self.output_names_, X)
+        Y = self._per_load(Y, X, np.divide)
         self.log_outputs_ = log_mask(self.log_outputs, self.output_names_, Y, None, "log_outputs")
         self.nonneg_outputs_ = np.array([name in NON_NEGATIVE_OUTPUTS and bool(np.all(Y[:, j] >= 0.0))
                                          for j, name in enumerate(self.output_names_)], dtype=bool)
@@ -245,14 +255,14 @@ class Surrogate(RegressorMixin, BaseEstimator):
         Z = (self._transform_inputs(X) - self.x_center_) / self.x_half_range_
         T, S = self._predict(Z, return_std)
         V = T * self.y_std_ + self.y_mean_
-        Y = self._physical(np.where(self.log_outputs_, np.exp(np.where(self.log_outputs_, V, 0.0)), V))
+        Y_model = np.where(self.log_outputs_, np.exp(np.where(self.log_outputs_, V, 0.0)), V)
+        Y = self._physical(self._per_load(Y_model, X, np.multiply))
+        if return_std:
+            S = S * self.y_std_
+            S = np.abs(self._per_load(np.where(self.log_outputs_, np.abs(Y_model) * S, S), X, np.multiply))
         if self.y_1d_:
-            Y = Y[:, 0]
-        if not return_std:
-            return Y
-        S = S * self.y_std_
-        S = np.where(self.log_outputs_, np.abs(Y if not self.y_1d_ else Y[:, None]) * S, S)
-        return Y, (S[:, 0] if self.y_1d_ else S)
+            Y, S = Y[:, 0], (S[:, 0] if return_std else None)
+        return (Y, S) if return_std else Y
 
     def outside_box(self, X) -> np.ndarray:
         """Boolean mask of the rows of ``X`` outside the training box (with ``box_tol``)."""
@@ -289,6 +299,8 @@ class Surrogate(RegressorMixin, BaseEstimator):
         state = {f"base.{k}": np.asarray(getattr(self, k)).copy() for k in self._BASE_STATE}
         state["base.y_1d_"] = np.asarray(self.y_1d_)
         state["base.nonneg_outputs_"] = np.asarray(self.nonneg_outputs_, dtype=bool)
+        state["base.per_load_outputs_"] = np.asarray(self.per_load_outputs_, dtype=bool)
+        state["base.load_column_"] = np.asarray(self.load_column_, dtype=np.int64)
         for k, v in self._get_state().items():
             arr = np.asarray(v)
             if arr.dtype == object:
@@ -311,12 +323,37 @@ class Surrogate(RegressorMixin, BaseEstimator):
         if self.nonneg_outputs_.shape != (len(self.output_names_),):
             raise ValueError(f"state entry 'base.nonneg_outputs_' must hold one flag per output "
                              f"{list(self.output_names_)}")
+        # a row written before the per-load entries models every output as it is
+        self.per_load_outputs_ = np.asarray(state.get("base.per_load_outputs_", np.zeros(len(default), bool)),
+                                            dtype=bool).reshape(-1)
+        self.load_column_ = int(np.asarray(state.get("base.load_column_", -1)).reshape(-1)[0])
+        if self.per_load_outputs_.shape != (len(self.output_names_),) or (
+                self.per_load_outputs_.any() and not 0 <= self.load_column_ < len(self.input_names_)):
+            raise ValueError(f"state entries 'base.per_load_outputs_' and 'base.load_column_' must hold one flag per "
+                             f"output {list(self.output_names_)} and an input index")
         self.n_features_in_ = len(self.input_names_)
         self._set_state({k[len("family."):]: v for k, v in state.items() if k.startswith("family.")})
         self.is_fitted_ = True
         return self
 
     # ------------------------------------------------------------------ helpers
+    def _per_load(self, Y: np.ndarray, X: np.ndarray | None, op, load: np.ndarray | None = None) -> np.ndarray:
+        """``Y`` with its per-load outputs divided (``op=np.divide``, fit) or multiplied (``np.multiply``,
+        predict) by the load column of ``X`` (or by ``load``, shape (n, 1), when given)."""
+        if not np.any(self.per_load_outputs_):
+            return Y
+        Y = Y.copy()
+        cols = np.flatnonzero(self.per_load_outputs_)
+        Y[:, cols] = op(Y[:, cols], X[:, [self.load_column_]] if load is None else load)
+        return Y
+
+    def _load_from_scaled(self, Z: np.ndarray) -> np.ndarray:
+        """The load column [N/m] of scaled inputs ``Z`` (the inverse of the input scaling for that column only),
+        shape (n, 1); for the per-load outputs of predictions a family makes from its stored training inputs."""
+        c = self.load_column_
+        u = Z[:, [c]] * self.x_half_range_[c] + self.x_center_[c]
+        return np.exp(u) if self.log_inputs_[c] else u
+
     def _mirror(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Training set augmented by its mirror image in ``mirror_input`` (rows on the mirror plane once)."""
         self.n_mirrored_ = 0

@@ -126,7 +126,7 @@ class RSM(Surrogate):
         ``"quintic"`` or ``"poly<N>"`` (complete polynomial of total degree N).
     ridge : float
         Tikhonov regularisation on the scaled problem (0 = plain least squares) [-].
-    log_inputs, asinh_inputs, log_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
+    log_inputs, asinh_inputs, log_outputs, per_load_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
         Shared parameters, as are ``input_names`` and ``output_names``: see
         :class:`surrogates.protocol.Surrogate`. The paper's model is the default: no transforms.
     """
@@ -135,7 +135,7 @@ class RSM(Surrogate):
     family = "rsm"
 
     def __init__(self, basis="seed23", ridge=0.0, log_inputs=None, asinh_inputs=None, log_outputs=None,
-                 mirror_input=None, odd_outputs=("friction",),
+                 per_load_outputs=None, mirror_input=None, odd_outputs=("friction",),
                  extrapolation="warn", box=None, box_tol=1e-6, input_names=None, output_names=None):
         self._store_params(locals())
 

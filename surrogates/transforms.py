@@ -11,7 +11,8 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.sparse
 
-__all__ = ["LOG_INPUT_CANDIDATES", "ASINH_INPUT_DEFAULTS", "column_names", "as_2d", "log_mask", "asinh_scales"]
+__all__ = ["LOG_INPUT_CANDIDATES", "ASINH_INPUT_DEFAULTS", "PER_LOAD_OUTPUT_DEFAULTS", "LOAD_INPUT", "column_names",
+           "as_2d", "log_mask", "asinh_scales", "per_load_mask"]
 
 LOG_INPUT_CANDIDATES: tuple[str, ...] = ("R", "u_e", "w")
 """Inputs that ``log_inputs="auto"`` takes the logarithm of when they are positive in the training data."""
@@ -21,6 +22,18 @@ ASINH_INPUT_DEFAULTS: dict[str, float] = {"srr": 1e-4}
 Eyring fluid is ``tau0 asinh(eta u_e srr / (h tau0))``: it rises steeply over |srr| ~ h tau0 / (eta u_e)
 (1e-5 to 1e-3 in gear contacts) and grows only logarithmically beyond, so friction is close to linear in
 ``asinh(srr / scale)`` with a scale of that order, and nearly a step in srr itself."""
+
+
+LOAD_INPUT = "w"
+"""The input that ``per_load_outputs`` divides by: the load per unit face width [N/m]."""
+
+PER_LOAD_OUTPUT_DEFAULTS: tuple[str, ...] = ("friction",)
+"""Outputs that ``per_load_outputs="auto"`` models per unit load. The traction force of a lubricated line
+contact is ``mu w``: over the loads of a gear mesh (a factor of 100-400 from the lightest to the heaviest pair)
+the force spans as many decades as the load, while the traction coefficient ``mu`` changes by a factor of a few
+(it saturates with the pressure of the Eyring limiting stress). A model of ``mu`` is smooth in log w; one of the
+force must reproduce the factor ``w`` itself, and it misses at the heavy loads that dominate the force's
+variance."""
 
 
 def column_names(given, n: int, default: Sequence[str], prefix: str) -> tuple[str, ...]:
@@ -119,3 +132,40 @@ def asinh_scales(spec, names: tuple[str, ...]) -> np.ndarray:
             raise ValueError(f"asinh_inputs scale of {names[i]!r} must be positive and finite, {scale!r} was given")
         scales[i] = float(scale)
     return scales
+
+
+def per_load_mask(spec, input_names: tuple[str, ...], output_names: tuple[str, ...], X: np.ndarray
+                  ) -> tuple[np.ndarray, int]:
+    """Outputs to model per unit load (divided by :data:`LOAD_INPUT`) and the load column, from a
+    ``per_load_outputs`` specification.
+
+    ``"auto"`` takes :data:`PER_LOAD_OUTPUT_DEFAULTS` among the outputs when the inputs have a load column that
+    is positive in the training data, and nothing otherwise; an explicit list needs that column.
+
+    Returns
+    -------
+    mask : ndarray of bool, one per output
+    load_column : int
+        Index of the load input, -1 when the mask is empty.
+    """
+    mask = np.zeros(len(output_names), dtype=bool)
+    if spec is None or spec is False:
+        return mask, -1
+    has_load = LOAD_INPUT in input_names
+    positive = has_load and bool(np.all(X[:, input_names.index(LOAD_INPUT)] > 0.0))
+    if isinstance(spec, str):
+        if spec != "auto":
+            raise ValueError(f"per_load_outputs must be 'auto', None or a list of output names, {spec!r} was given")
+        if not positive:
+            return mask, -1
+        spec = [name for name in PER_LOAD_OUTPUT_DEFAULTS if name in output_names]
+    for item in spec:
+        if str(item) not in output_names:
+            raise ValueError(f"per_load_outputs entry {item!r} is not an output; valid names are {list(output_names)}")
+        mask[output_names.index(str(item))] = True
+    if not mask.any():
+        return mask, -1
+    if not positive:
+        raise ValueError(f"per_load_outputs {[output_names[i] for i in np.flatnonzero(mask)]} divides by the input "
+                         f"{LOAD_INPUT!r}, which must be an input ({list(input_names)}) positive in the training data")
+    return mask, input_names.index(LOAD_INPUT)

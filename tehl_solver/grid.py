@@ -25,7 +25,10 @@ GRID_PRESETS = {"coarse": 161, "default": 241, "fine": 481}
 
 _INLET_BASE = 2.5
 _LADDER = 1.25
-_MAX_RUNG = 26
+#: highest rung: an inlet 2.5 * 1.25^36 = 7.7e3 b upstream, enough for H up to 4e4 (the rigid-isoviscous films of
+#: 200-600 N/m at 7 m/s on a 26 mm radius, which the light-load end of the gear design spaces reaches; Martin's
+#: film is met within 1 % there, where a cap of 26 (826 b) cut it by up to 27 %)
+_MAX_RUNG = 36
 #: node clustering at X = -1 and X = +1: peak density (relative) and width
 _AMP = 8.0
 _SW = 0.12

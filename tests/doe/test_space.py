@@ -85,7 +85,8 @@ def test_margin_per_variable(gearbox):
 def test_the_default_w_range_covers_dynamic_overload_and_unloaded_pairs(gearbox):
     """Default margins: 0.4 of the quasi-static w range above it (the 1.34x dynamic overload measured at
     4000 rpm / 400 N m), and down to 0.2 of the lightest quasi-static load below (pairs unloaded by tip relief
-    reached 0.46 of it)."""
+    reached 0.46 of it; tests/studies/test_design_space_coverage.py measures the share of pair-steps outside
+    the box in every study case)."""
     space = design_space(gearbox, "sun-planet")
     lo, hi = space.source["kinematic_range"]["w"]
     (w_low,), (w_high,) = space.box(["w"])

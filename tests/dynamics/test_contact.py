@@ -72,7 +72,7 @@ def test_tip_relief_lowers_the_mesh_force_fluctuation_at_light_load():
 def test_lubricated_slot_validates_table_shapes(default):
     gearbox, geo = default
     dry = dry_law(gearbox, geo, "sun-planet", 3000.0)
-    w = np.linspace(0, 2e5, 5)
+    w = np.geomspace(2e3, 2e5, 5)
     good = np.zeros((dry.x.size, w.size))
     law = lubricated_law(dry, w, good + 0.3e-6, good, good)
     assert law.lubricated and law.film_thickness.shape == (dry.x.size, 5)
@@ -82,6 +82,10 @@ def test_lubricated_slot_validates_table_shapes(default):
     np.testing.assert_array_equal(kept.friction_coefficient, dry.friction_coefficient)
     with pytest.raises(ValueError, match="film_thickness must have shape"):
         lubricated_law(dry, w, np.zeros((3, 3)), good, good)
+    # the kernel reads the loads in log w: a uniform grid (or one starting at w = 0) is refused
+    for bad in (np.linspace(2e3, 2e5, 5), np.linspace(0.0, 2e5, 5)):
+        with pytest.raises(ValueError, match="w must be a geometric grid"):
+            lubricated_law(dry, bad, good, good, good)
 
 
 def _lin_parker_run(laws_for, q_scale=1.0, v0=None, n_steps=4000, dt=2e-6, damping_ratio=0.0):
@@ -103,7 +107,7 @@ def _table_law(pair, k, half_backlash=50e-6, film=None):
     law = MeshLaw(pair, x, 10e-3, np.full(3, 0.5 * k), np.zeros(3), np.zeros(3), half_backlash, 0.02)
     if film is None:
         return law
-    w = np.array([0.0, 1e7])
+    w = np.array([1e2, 1e7])  # a geometric grid: the tables are read in log w
     shape = (3, 2)
     return lubricated_law(law, w, np.full(shape, film), np.zeros(shape), np.zeros(shape))
 

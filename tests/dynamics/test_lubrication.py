@@ -153,9 +153,10 @@ def test_friction_moment_drives_the_slower_driver_forward_before_the_pitch_point
 
 def test_each_mesh_keeps_its_own_load_grid(setup):
     # Three predictors trained on different load boxes give three different w grids. The kernel must read each
-    # mesh's tables on that mesh's own grid: with h_c linear in w and independent of x, its bilinear
-    # interpolation is exact, so the kernel's mesh forces must equal a direct evaluation of each pair's law
-    # (film h_c(w) = h0 - slope w, gap b/2 - h_c, tooth and film compliance in series, seed Eqs. 25-28).
+    # mesh's tables on that mesh's own geometric grid: with h_c linear in w and independent of x, the film
+    # compliance is exact on any grid and h_c is read linearly in log w between that mesh's nodes, so the kernel's
+    # mesh forces must equal a direct evaluation of each pair's law with np.interp over log w (film
+    # h_c(w) = h0 - slope w at the nodes, gap b/2 - h_c, tooth and film compliance in series, seed Eqs. 25-28).
     gb, geo, model, dry = setup
     h0, slope = 40e-6, 2.0e-11  # [m], [m/(N/m)]
     boxes = {"sun-planet": (1e4, 1e5), "planet-planet": (8e4, 4e5), "planet-ring": (3e5, 9e5)}
@@ -169,7 +170,7 @@ def test_each_mesh_keeps_its_own_load_grid(setup):
     laws = _laws(setup, lub)
     arrays = kernel_arrays(model, laws, geo.mesh_frequency(SPEED), 0.0, 0.0)
     for m, law in enumerate(laws):
-        assert_allclose(arrays.wgrid[m], [law.w[0], law.w[1] - law.w[0], law.w.size], rtol=1e-15)
+        assert_allclose(arrays.wgrid[m], [law.w[0], np.log(law.w[1] / law.w[0]), law.w.size], rtol=1e-15)
         assert law.w[0] == boxes[law.pair][0] and law.w[-1] == boxes[law.pair][1]
     q, _ = static_solution(model, TORQUE, mesh_offset=np.full(len(laws), 0.5 * gb.tooth.backlash))
     # each pair's load per width: inside its own mesh's box, away from the grid points
@@ -185,7 +186,9 @@ def test_each_mesh_keeps_its_own_load_grid(setup):
                 continue
             x = law.x_start + s
             k = 1.0 / (1.0 / np.interp(x, law.x, law.tooth_stiffness) + slope / gb.tooth.face_width)
-            compression = d - (0.5 * gb.tooth.backlash - (h0 - slope * wstate[m, j]))
+            w_nodes = law.w
+            h_c = np.interp(np.log(wstate[m, j]), np.log(w_nodes), h0 - slope * w_nodes)
+            compression = d - (0.5 * gb.tooth.backlash - h_c)
             expected += k * max(compression, 0.0)
         assert expected > 0
         assert_allclose(force[m], expected, rtol=1e-9, err_msg=law.pair)

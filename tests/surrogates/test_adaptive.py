@@ -10,6 +10,7 @@ from doe.dataset import load_dataset
 from doe.sequential import candidate_pool, select_batch, snap_to_pool
 from surrogates import GP
 from surrogates.adaptive import AdaptiveSettings, adaptive_sample, voronoi_weights
+from tehl_solver.variables import INPUTS
 from tests.studies.test_table1 import fake_oracle
 from tests.surrogates.conftest import lhs, tribo_like
 
@@ -143,6 +144,7 @@ def test_gp_leave_one_out_matches_a_direct_solve(mirror):
             mu = K[i, keep] @ np.linalg.solve(K[np.ix_(keep, keep)], t[keep])
             v = (mu + (gp._trend_matrix(gp.X_train_[j, i:i + 1]) @ gp.beta_[:, j])[0]) * gp.y_std_[j] + gp.y_mean_[j]
             v = np.exp(v) if gp.log_outputs_[j] else v
+            v = v * X[i, INPUTS.index("w")] if gp.per_load_outputs_[j] else v  # friction is modelled as friction / w
             assert abs(v - loo[i, j]) < 1e-8 * np.ptp(Y[:, j])
     # and it is a real hold-out estimate: its error exceeds the in-sample error
     assert np.abs(loo - Y).max() > 10 * np.abs(gp.predict(X) - Y).max()

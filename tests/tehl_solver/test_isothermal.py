@@ -97,3 +97,15 @@ def test_film_shape_and_outlet():
     assert X[np.argmin(np.where(r.p > 0, r.h, np.inf))] > 0.5
     assert_allclose(r.p_c / r.p_hertz, 1.0, atol=0.05)
     assert math.isclose(r.mu, r.friction / 2e5)
+
+
+@pytest.mark.parametrize(("R", "u_e", "w"), [(0.0258, 6.9, 229.0), (0.0258, 6.9, 573.0), (0.0063, 0.42, 229.0)])
+def test_very_light_loads_reach_the_rigid_isoviscous_limit(R, u_e, w):
+    # Martin (1916), rigid isoviscous cylinder with the Reynolds exit condition: h0 = 4.9 eta0 u_e R / w. These
+    # are the lightest corners of the default gearbox's design spaces (R up to 25.8 mm, u_e up to 6.9 m/s, w down
+    # to 229 N/m); the film there is 100-1000 Hertz half-widths thick (H = h R / b^2 up to 3e4), so the inlet must
+    # reach several thousand b upstream. Piezoviscosity at p_max < 1.1 MPa (alpha p < 0.03) adds < 1 %; tolerance 1.5 %.
+    r = solve(Contact(R=R, u_e=u_e, srr=0.0, w=w), thermal=False, rheology="newtonian")
+    martin = 4.9 * LUB.viscosity * u_e * R / w
+    assert r.h_c == pytest.approx(martin, rel=0.015)
+    assert r.p_max < 1.1e6

@@ -1,0 +1,88 @@
+"""The default design spaces cover the loads the dynamics produces in the main job's study cases.
+
+Each pair's box (doe.space.design_space with its default margins) is handed to the lubrication tables through a
+stand-in film model, every study case of the gearbox (studies.cases.cases_from_operating, run as the main job
+runs them) is simulated, and the integrator's load counters (dynamics.integrate) give the share of pair-steps
+whose load per width fell below or above the box. The goal is at most 1 % in every mesh of every case: the
+light-torque runs near a resonance (2000-2500 rpm, 25 N m on the default gearbox) lose and regain contact every
+mesh period, so their pair loads sweep down towards zero; at 4000 rpm / 400 N m the dynamic overload reaches 1.34
+times the heaviest quasi-static load.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from doe.space import design_space
+from dynamics.gearbox import load_gearbox
+from dynamics.kinematics import pairs_of
+from dynamics.lubrication import TabulatedLubrication
+from dynamics.simulate import simulate
+from studies.cases import STUDIES, cases_from_operating
+from studies.seed_studies import tip_relief_design
+from tehl_solver.variables import INPUTS
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "simple_planetary.toml"
+GOAL = 0.01  # at most 1 % of a mesh's pair-steps outside the box
+
+
+class FilmOnBox:
+    """Stand-in surrogate on a design-space box: a Dowson-Higginson-like film h_c ~ u_e^0.7 w^-0.13 R^0.43 and
+    a tanh traction (SI); only its box matters to the counters."""
+
+    def __init__(self, box: np.ndarray):
+        self.box_ = box
+
+    def predict(self, X):
+        R, srr, u_e, w = np.asarray(X, dtype=float).T
+        h = 1e-7 * (u_e / 5.0) ** 0.7 * (w / 1e5) ** -0.13 * (R / 0.01) ** 0.43
+        return np.column_stack([h, 0.04 * w * np.tanh(srr / 0.02)])
+
+
+def _shares(gearbox) -> dict[str, float]:
+    """Per study case, the largest share of a mesh's pair-steps whose load lies outside the w box."""
+    lubrication = TabulatedLubrication({p: FilmOnBox(design_space(gearbox, p).box(INPUTS)) for p in pairs_of(gearbox)},
+                                       name="film on the default boxes", out_of_box="clip")
+    cases = cases_from_operating(gearbox)
+    relieved = tip_relief_design(gearbox, cases.relief_design_torque_nm)[0]
+    shares = {}
+    for study in STUDIES:
+        for case in cases.of(study):
+            box = relieved if case.tip_relief else gearbox
+            run = simulate(box, case.speed_rpm, case.torque_nm, duration=0.05, transient=0.08,
+                           lubrication=lubrication)
+            for mesh, row in run.out_of_box["meshes"].items():
+                assert row["kinematic_fraction"] == 0.0, (study, case.label, mesh)  # R, srr, u_e: geometry only
+            shares[f"{study}: {case.label}"] = max(r["below"] + r["above"] for r in run.out_of_box["meshes"].values())
+    return shares
+
+
+# The known miss: near a resonance at light torque the meshes lose and regain contact and the pair loads sweep below
+# the box's floor (0.2 of the lightest quasi-static load, doe.space.DYNAMIC_LOAD_MARGIN says why it is not lower).
+# Measured with this stand-in: 3.75 % below; with the default gearbox's TEHL surrogates in the main job the vibration
+# study's light-torque cases miss (3000 rpm / 25 N m the worst, 12.9 %: with a film that thins under load the meshes
+# lose and regain contact there).
+KNOWN_MISSES = {"default dual-star": {"vibration: 2500 rpm, 25 N m"}, "example simple planetary": set()}
+GEARBOXES = {"default dual-star": None, "example simple planetary": EXAMPLE}
+
+
+@pytest.fixture(scope="module")
+def shares():
+    return {name: _shares(load_gearbox(path)) for name, path in GEARBOXES.items()}
+
+
+@pytest.mark.parametrize("name", list(GEARBOXES))
+def test_every_other_study_case_puts_at_most_one_percent_of_pair_steps_outside_the_box(shares, name):
+    over = {case: f"{share:.2%}" for case, share in shares[name].items()
+            if share > GOAL and case not in KNOWN_MISSES[name]}
+    assert not over, f"pair-steps outside the w box: {over}"
+    assert len(shares[name]) >= 15  # all four studies ran
+
+
+@pytest.mark.xfail(strict=True, reason="light-torque resonance: pair loads fall below the box's floor (known miss)")
+def test_the_light_torque_resonance_case_of_the_default_gearbox_stays_inside(shares):
+    (case,) = KNOWN_MISSES["default dual-star"]
+    assert shares["default dual-star"][case] <= GOAL
