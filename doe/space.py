@@ -185,23 +185,18 @@ def _unit(name: str) -> str:
 DEFAULT_MARGIN = 0.05
 """Relative widening of a kinematic range on each side [-] (R, srr, u_e: they follow the geometry exactly)."""
 
-DYNAMIC_LOAD_MARGIN = (0.8, 0.4)
+DYNAMIC_LOAD_MARGIN = (0.98, 0.4)
 """Widening of the quasi-static w range below and above [-], as shares of that range. The dynamic mesh load swings
 about the quasi-static one: in the lumped-parameter runs of the default gearbox a pair's load per width reached
 1.34 times the largest quasi-static load (4000 rpm, 400 N m), so 0.4 of the range above it covers a dynamic factor
-of about 1.4. Below, the floor of a positive variable, (1 - 0.8) = 0.2 times the smallest quasi-static load,
-applies (pairs unloaded by tip relief reach 0.46 of it in the example gearbox's relief study).
-
-The floor is not lower, although near a resonance at light torque (2000-2500 rpm, 25 N m on the default gearbox)
-the meshes lose and regain contact and 2-3.4 % of the pair-steps fall below it: the films of lighter loads are
-rigid-isoviscous (h_c ~ 1/w, 10-100 um at 0.2-2 kN/m), and a pair entering contact reads the tables at their
-lightest load. Measured with the default gearbox's surrogates trained on a floor of 0.02 (and the tables cut at
-0.02, 0.05, 0.1, 0.2 of the lightest load): the share of entering pair-steps at 4000 rpm / 100 N m rose from 0.4 %
-to 7.4, 14.3 and 17.0 % as the floor fell to 0.1, 0.05, 0.02, and 4.0 % of the pair-steps at 3000 rpm / 300 N m
-fell outside: the thick films of the light end, read by the entering pairs and blended into the first cell of the
-tables' uniform w grid (25 nodes, about 21 kN/m apart), close the pairs' gaps early and the meshes chatter. A steady
-film is not a model of a pair that has only just engaged. The light-torque excursions are counted and reported
-instead (tests/studies/test_design_space_coverage.py)."""
+of about 1.4. Below, the floor of a positive variable, (1 - 0.98) = 0.02 times the smallest quasi-static load,
+applies: near a resonance at light torque (2500 rpm, 25 N m on the default gearbox) the pair loads swing far below
+the quasi-static ones. With a stand-in film on the default gearbox's boxes, the worst study case put 3.7 % of its
+pair-steps below a floor of 0.2 and 0.6 % below 0.02 (tests/studies/test_design_space_coverage.py). The box is
+sampled on log w, so the decade added below costs the design about a fifth of its density in w (Table 1 of the
+default gearbox: best-family R2 0.99992 / 0.99996 / 0.99973 with a floor of 0.2, 0.99994 / 0.99995 / 0.99981 with
+0.02); the films there (rigid-isoviscous, up to 0.1 mm) are solved with the inlet they need (the domain ladder of
+:mod:`tehl_solver.grid`)."""
 
 DEFAULT_MARGINS = {"R": DEFAULT_MARGIN, "srr": DEFAULT_MARGIN, "u_e": DEFAULT_MARGIN, "w": DYNAMIC_LOAD_MARGIN}
 """The margins of :func:`design_space` by default: (below, above) per variable."""
@@ -270,7 +265,7 @@ def space_from_points(
         Column names.
     margin : float, pair or mapping
         Relative widening, as a fraction of the range on the variable's scale [-]: one number for both sides,
-        or a (below, above) pair, for every variable or per variable (``{"w": (0.8, 0.4)}``; the others get
+        or a (below, above) pair, for every variable or per variable (``{"w": (0.98, 0.4)}``; the others get
         :data:`DEFAULT_MARGINS`), each in [0, 1). Positive variables (R, u_e, w) on a linear scale are also kept
         above ``(1 - below)`` times their minimum.
     scales : mapping, optional

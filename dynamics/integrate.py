@@ -5,19 +5,29 @@ constant bearing/gyroscopic/centripetal part as dense matrices and, for every me
 the tooth pairs j in contact. Each pair knows its position x_j along the line of action (from the mesh phase
 and the mesh frequency), reads its tooth stiffness, profile modification and friction from the mesh tables
 (:class:`dynamics.contact.MeshLaw`), sees its own gap (half backlash minus film thickness, seed Eqs. 27-28) and
-carries its own load per width w_j, which the lubricated tables use one step late (explicit coupling).
+carries its own load per width w_j.
 
 Contact law of a pair (seed Eq. 27, per pair): compression c = delta - gap - e(x) on the drive flank, or
 -delta - gap - e(x) on the back flank; force ``max(k c + c_m (k / k_ref) delta', 0)`` while c > 0, zero
 otherwise, so damping can never pull the teeth together ("sticking").
+
+On a lubricated mesh the film depends on the pair's own force, and the pair's spring force solves, at every
+evaluation of the right-hand side, ``F = k (c0 + h_c(x, F / b))`` with c0 = +-delta - b/2 - e(x) (tooth and film in
+series at the current load: the film takes up part of the backlash, seed Eq. 28, and thins under load, which is
+its compliance of seed Eq. 25; :func:`_film_contact`, Newton's method from the previous step's force). The damping
+acts on the pair's series stiffness ``(1/k + (-dh_c/dF))^-1`` (seed Eq. 26). An explicit coupling, with the film of
+the previous step's load, was unstable where the film is softer than the tooth (light loads: k (-dh_c/dF) >> 1,
+the lagged film then oscillates from step to step) and converged only to first order in the step elsewhere
+(docs/coupling.md).
 
 Squeeze-film damping (lubricated meshes with ``prm[m, P_SQZ] > 0``): the pair's damping coefficient becomes
 ``c_j = c_m k/k_ref + k^2 r(x, w)/b`` (mode 1, beside the empirical damping) or ``k^2 r(x, w)/b`` (mode 2, in
 place of it), with k the pair's series stiffness (tooth, Hertz and film compliance) [N/m], r = c_film/k_film^2
 the film's compliance rate per unit width [m^2 s/N] (``sqtab``) and b the face width: the low-frequency damping
 of a film in series with springs of total stiffness k/b per width (docs/coupling.md). It acts, like c_m, on the
-mesh deflection rate and only while the pair is compressed. A pair entering contact (w = 0) reads r at the
-table's lightest load, or gets no squeeze damping if ``prm[m, P_SQE] == 0``.
+mesh deflection rate and only while the pair is compressed. A pair entering contact (its load of the previous step
+is w = 0) reads r at the load its contact solve gives, or gets no squeeze damping on that step if
+``prm[m, P_SQE] == 0``.
 
 The speed-controlled load acts on one DOF (the carrier rotation) as a PID: its proportional and derivative
 parts are in K and C, its integral part is an extra state z' = q[load_dof] integrated with the same RK4 stages.
@@ -26,7 +36,7 @@ The step is chosen by :func:`choose_step` from the mesh period and the highest n
 becomes non-finite or leaves a 10 mm bound stops the run with :class:`InstabilityError`.
 
 Load counters: at the first RK stage of every recorded step, each tooth pair on the path of contact of a
-lubricated mesh is classified by the load per width w it reads the tables with (columns ``L_*``): inside the
+lubricated mesh is classified by its load per width w of the previous step (columns ``L_*``): inside the
 mesh's w grid, below it (0 < w < w_0), above it (w > w_0 exp((n_w - 1) dlw)) or entering (w = 0: the pair carried no
 load on the previous step, e.g. it has just come into contact). The tables clamp w to the grid, so below and above
 are loads the tables do not resolve. Counting reads the state only; it changes no result.
@@ -50,7 +60,7 @@ __all__ = ["KernelArrays", "InstabilityError", "choose_step", "kernel_force", "r
  P_SQE) = range(15)
 N_PARAM = 15
 #: squeeze-film damping of a lubricated mesh (column ``P_SQZ``): 0 none, 1 beside the empirical mesh damping,
-#: 2 in place of it; ``P_SQE`` > 0: also for a pair entering contact (w = 0, read at the table's lightest load)
+#: 2 in place of it; ``P_SQE`` > 0: also for a pair entering contact (load of the previous step w = 0)
 SQUEEZE_MODES = ("none", "add", "replace")
 MAX_PAIRS = 4
 # columns of the per-mesh load counters of the lubricated tables (pair-steps of the recorded window)
@@ -154,21 +164,89 @@ def _load_position(w, w0, dlw, nw):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _interp2(table, m, x, x0, dx, nx, s, nw):
-    """Bilinear interpolation of ``table[m]`` at position x (uniform grid x0 + i dx) and load index s."""
+def _cell(x, x0, dx, nx):
+    """Lower node i, upper node i1 and weight f of position x on the uniform x grid x0 + i dx (clamped)."""
     r = (x - x0) / dx
     if r < 0.0:
         r = 0.0
     if r > nx - 1:
         r = nx - 1.0
-    i = min(int(r), nx - 2) if nx > 1 else 0
-    f = r - i if nx > 1 else 0.0
+    if nx < 2:
+        return 0, 0, 0.0
+    i = min(int(r), nx - 2)
+    return i, i + 1, r - i
+
+
+@nb.njit(cache=True, fastmath=_FAST)
+def _at(table, m, i, i1, f, s, nw):
+    """Bilinear interpolation of ``table[m]`` between x nodes i, i1 (weight f) at load index s."""
     k = min(int(s), nw - 2) if nw > 1 else 0
     g = s - k if nw > 1 else 0.0
-    i1 = i + 1 if nx > 1 else i
     k1 = k + 1 if nw > 1 else k
     return ((table[m, i, k] * (1 - g) + table[m, i, k1] * g) * (1 - f)
             + (table[m, i1, k] * (1 - g) + table[m, i1, k1] * g) * f)
+
+
+@nb.njit(cache=True, fastmath=_FAST)
+def _at_slope(table, m, i, i1, f, s, nw):
+    """:func:`_at` and its derivative along the load index s (the table is linear in s between nodes; 0 where s
+    is clamped to the grid's ends)."""
+    if nw < 2:
+        return table[m, i, 0] * (1 - f) + table[m, i1, 0] * f, 0.0
+    k = min(int(s), nw - 2)
+    g = s - k
+    lo = table[m, i, k] * (1 - f) + table[m, i1, k] * f
+    up = table[m, i, k + 1] * (1 - f) + table[m, i1, k + 1] * f
+    return lo * (1 - g) + up * g, (up - lo) if 0.0 < s < nw - 1.0 else 0.0
+
+
+@nb.njit(cache=True, fastmath=_FAST)
+def _film_contact(hctab, m, i, i1, f, w0, dlw, nw, k, c_drive, c_back, guess, width):
+    """Spring force of a lubricated tooth pair: F = k (c0 + h_c(F / b)) on the first flank that closes.
+
+    Tooth (stiffness k [N/m], Hertz included) and film in series, at the pair's current load: the film of
+    thickness h_c(x, w) [m] takes up part of the half backlash (seed Eq. 28) and thins as the pair's force grows
+    (its compliance -dh_c/dF, seed Eq. 25). c0 = +-delta - b/2 - e [m] is the flank's compression without film.
+    Newton's method on g(F) = F - k (c0 + h_c(F / b)) with the exact slope of the table (linear in log w between
+    its nodes), inside the bracket [0, k (c0 + h_c(w_0))] (h_c(w_0), the film of the lightest tabulated load, is
+    the thickest), from the pair's force of the previous step (``guess`` [N]); bisection when a step leaves the
+    bracket; stopped when a step is below 1e-7 of the bracket (the returned load position is that of the last
+    evaluation, within that step of F).
+
+    Returns
+    -------
+    (F [N] >= 0, load position of F / b on the w grid, flank: +1 drive, -1 back, 0 no contact)
+    """
+    h_max = hctab[m, i, 0] * (1 - f) + hctab[m, i1, 0] * f
+    flank = 1
+    c0 = c_drive
+    if c0 + h_max <= 0.0:
+        flank = -1
+        c0 = c_back
+        if c0 + h_max <= 0.0:
+            return 0.0, 0.0, 0
+    hi = k * (c0 + h_max)
+    lo = 0.0
+    tol = 1e-5 * hi
+    F = min(max(guess, 0.0), hi)
+    s = 0.0
+    for _ in range(40):
+        s = _load_position(F / width, w0, dlw, nw)
+        h, h_s = _at_slope(hctab, m, i, i1, f, s, nw)
+        g = F - k * (c0 + h)
+        if g > 0.0:
+            hi = F
+        else:
+            lo = F
+        slope = 1.0 - k * h_s / (F * dlw) if (h_s != 0.0 and F > 0.0) else 1.0
+        F_new = F - g / slope
+        if not (lo <= F_new <= hi):
+            F_new = 0.5 * (lo + hi)
+        step = abs(F_new - F)
+        F = F_new
+        if step <= tol:
+            break
+    return F, s, flank
 
 
 @nb.njit(cache=True, fastmath=_FAST)
@@ -232,32 +310,42 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab):
                 fw = 0.0
                 w = 0.0
                 sw = 0.0
+                spring = 0.0
+                flank = 0
+                ci, ci1, cf = 0, 0, 0.0
                 if lub:
                     w = wstate[m, j]
-                    sw = _load_position(w, w0, dlw, nw)
-                    hc = _interp2(hctab, m, x, x0, dx, nx, sw, nw)
-                    co = _interp2(cotab, m, x, x0, dx, nx, sw, nw)
-                    fw = _interp2(fwtab, m, x, x0, dx, nx, sw, nw)
-                    k = 1.0 / (1.0 / k + co)
-                    gap = hb - hc
+                    ci, ci1, cf = _cell(x, x0, dx, nx)
+                    spring, sw, flank = _film_contact(hctab, m, ci, ci1, cf, w0, dlw, nw, k, d - hb - e, -d - hb - e,
+                                                      w * width, width)
+                    co = _at(cotab, m, ci, ci1, cf, sw, nw)
+                    fw = _at(fwtab, m, ci, ci1, cf, sw, nw)
+                    k = 1.0 / (1.0 / k + co)  # tooth and film in series: the pair's stiffness for the damping
                 cj = cm * k / kref
                 # sqtab None (no squeeze anywhere): numba prunes this branch, the kernel stays the same bit for bit
                 if sqtab is not None:
                     sq = prm[m, P_SQZ]
                     if sq > 0.0 and lub and (w > 0.0 or prm[m, P_SQE] > 0.0):
                         # the film in series with the pair's springs: k_total^2 (c/k^2) per width times width
-                        cs = k * k * _interp2(sqtab, m, x, x0, dx, nx, sw, nw) / width
+                        cs = k * k * _at(sqtab, m, ci, ci1, cf, sw, nw) / width
                         cj = cs if sq > 1.5 else cj + cs
                 f = 0.0
-                c = d - gap - e
-                if c > 0.0:
-                    f = max(k * c + cj * dd, 0.0)
+                if lub:
+                    if flank > 0:
+                        f = max(spring + cj * dd, 0.0)
+                    elif flank < 0:
+                        f = -max(spring - cj * dd, 0.0)
                 else:
-                    c = -d - gap - e
+                    c = d - gap - e
                     if c > 0.0:
-                        f = -max(k * c - cj * dd, 0.0)
+                        f = max(k * c + cj * dd, 0.0)
+                    else:
+                        c = -d - gap - e
+                        if c > 0.0:
+                            f = -max(k * c - cj * dd, 0.0)
                 total += f
-                wnew[m, j] = abs(f) / width
+                # the load the film carries: the spring force it was solved with (lubricated), the contact force (dry)
+                wnew[m, j] = spring / width if lub else abs(f) / width
                 if f != 0.0:
                     ff = _interp(mutab, m, x, x0, dx, nx) * abs(f) + fw * width
                     if ff != 0.0:
@@ -390,7 +478,8 @@ def kernel_force(arrays: KernelArrays, q, v, t: float, wstate=None, load_integra
     """The generalised force of the right-hand side at one state, ``M q''`` [N] (all terms, as the integrator
     sees them), with the mesh forces [N] and the pairs' loads per width [N/m] it produced.
 
-    ``wstate`` are the pairs' loads per width of the previous step (lubricated tables), default zero.
+    ``wstate`` are the pairs' loads per width of the previous step (the start of the lubricated contact solve;
+    zero: a pair entering contact), default zero.
     """
     compiled = _compile(arrays)
     nd, nm = arrays.minv.size, arrays.H.shape[0]

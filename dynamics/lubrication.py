@@ -26,15 +26,12 @@ the fractions after the run), ``"raise"`` (ValueError: at tabulation for a kinem
 a load excursion) or ``"clip"`` (counted and reported only). :meth:`TabulatedLubrication.out_of_box_report` is
 what the runner puts into ``SimulationResult.out_of_box``.
 
-A tooth pair entering contact (its load of the previous step is zero: the coupling is explicit) reads the tables at
-the lightest load of the w grid (the box's lightest trained load). Its film thickness there is the best estimate
-available (h_c varies as w^-0.13 in the line-contact formula of Dowson and Higginson, Elasto-hydrodynamic
-Lubrication, Pergamon 1966: halving the load thickens the film by 9 %), but its film compliance is that of w_lo: a
-real film's -dh_c/dF grows without bound as w -> 0 (dh_c/dw = -0.13 h_c / w), so the physical pair engages through a
-soft film, while the tables engage it with the stiffness of w_lo; the pair's first step of contact is therefore
-stiffer than physical, with its gap reduced by h_c(w_lo), and from the second step it reads its own load (clamped to
-w_lo while it stays below). These steps are counted as ``entering``, apart from genuine excursions (``below``,
-``above``).
+A tooth pair's film is read at its own current load: the integrator solves the pair's force with the film it
+produces (tooth and film in series, :mod:`dynamics.integrate`), so a pair entering contact engages through the
+film of its actual, light load (thick and soft), not through that of a fixed reference load. Loads lighter than the
+table's lightest read its first node (the film there is the thickest the table knows) and are counted as ``below``;
+the pair-steps whose load of the previous step was zero (a pair that has just come into contact, or one that
+separated) are counted as ``entering``, apart from genuine excursions (``below``, ``above``).
 
 Squeeze-film damping (``damping=``, ``squeeze=True``): a predictor of the film's compliance rate c_film/k_film^2 is
 tabulated on a coarse (x, w) grid per mesh and interpolated onto the film tables; each pair carrying load then gets

@@ -14,10 +14,11 @@ from tehl_solver.properties import load_lubricant, load_solid, reduced_modulus
 
 @pytest.fixture(scope="module")
 def thermal(tmp_path_factory):
-    """Four thermal points of planet-ring (about a second of solves here), serially and on 2 workers."""
+    """Four thermal points of planet-ring (about a second of solves here), serially and on 2 workers. Seed 1 puts two
+    of them in the elastic-piezoviscous regime (W >= 1e-5) of the default box, which reaches down to light loads."""
     folder = tmp_path_factory.mktemp("real")
-    serial = sample_dataset("planet-ring", 4, 2, folder / "s.parquet", workers=1)
-    parallel = sample_dataset("planet-ring", 4, 2, folder / "p.parquet", workers=2)
+    serial = sample_dataset("planet-ring", 4, 1, folder / "s.parquet", workers=1)
+    parallel = sample_dataset("planet-ring", 4, 1, folder / "p.parquet", workers=2)
     return serial, parallel
 
 

@@ -84,14 +84,14 @@ def test_margin_per_variable(gearbox):
 
 def test_the_default_w_range_covers_dynamic_overload_and_unloaded_pairs(gearbox):
     """Default margins: 0.4 of the quasi-static w range above it (the 1.34x dynamic overload measured at
-    4000 rpm / 400 N m), and down to 0.2 of the lightest quasi-static load below (pairs unloaded by tip relief
-    reached 0.46 of it; tests/studies/test_design_space_coverage.py measures the share of pair-steps outside
-    the box in every study case)."""
+    4000 rpm / 400 N m), and down to 0.02 of the lightest quasi-static load below (light-torque runs near a
+    resonance; tests/studies/test_design_space_coverage.py measures the share of pair-steps outside the box in
+    every study case)."""
     space = design_space(gearbox, "sun-planet")
     lo, hi = space.source["kinematic_range"]["w"]
     (w_low,), (w_high,) = space.box(["w"])
     assert w_high == pytest.approx(hi + 0.4 * (hi - lo)) and w_high > 1.34 * hi
-    assert w_low == pytest.approx(0.2 * lo)
+    assert w_low == pytest.approx(0.02 * lo)
     # that box is sampled on log w (light loads, where the film responds most, are not left sparse)
     scales = {v.name: v.scale for v in space.variables}
     assert scales == {"R": "linear", "srr": "linear", "u_e": "linear", "w": "log"}

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from scipy.optimize import brentq
 
 from dynamics.contact import dry_law
 from dynamics.geometry import set_geometry
@@ -112,22 +113,23 @@ def test_film_makes_the_teeth_meet_before_the_dry_gap_closes(setup):
 
 
 def test_film_compliance_acts_in_series_with_the_tooth(setup):
+    # A film that thins linearly under load, h_c = h0 - slope w, on a pair compressed by c = 5 um beyond its half
+    # backlash: F = k (c + h0 - slope F / b) has the closed form F = k_series (c + h0) with
+    # k_series = (1/k + slope/b)^-1, the tooth and the film's local-slope stiffness in series (seed Eqs. 25-26).
+    # The kernel reads the film between geometric nodes (linear in log w): a chord error below 1e-4 with 49 loads.
     gb, _, model, dry = setup
     half_backlash = 0.5 * gb.tooth.backlash
     q0 = _state_with_deformation(model, 0, half_backlash + 5e-6)
     h0, slope = 1.0e-6, 2.0e-12  # [m], [m/(N/m)] -> film compliance slope / b [m/N]
-    soft = TabulatedLubrication(LinearFilm(h0=h0, slope=slope, mu=0.0), n_x=11, n_w=5, w_max=3e5)
+    soft = TabulatedLubrication(LinearFilm(h0=h0, slope=slope, mu=0.0), n_x=11, n_w=49, w_max=3e5)
     _, f_soft = _first_step(setup, _laws(setup, soft), q0)
-    # first step: the pair loads are not known yet (w = 0), so the tables are read at their lightest load w0
-    w0 = soft.grids["sun-planet"].w[0]
-    compression = 5e-6 + (h0 - slope * w0)
     law = dry["sun-planet"]
     mesh = model.meshes[0]
     positions = [law.x_start + (mesh.phase + j) * law.base_pitch for j in range(3)]
     k = np.array([np.interp(x, law.x, law.tooth_stiffness) for x in positions if x <= law.x[-1]])
-    k_series = 1.0 / (1.0 / k + slope / gb.tooth.face_width)  # Eq. 26 with Eq. 25's local slope
-    assert_allclose(f_soft[0], k_series.sum() * compression, rtol=1e-9)
-    assert f_soft[0] < k.sum() * compression
+    k_series = 1.0 / (1.0 / k + slope / gb.tooth.face_width)
+    assert_allclose(f_soft[0], k_series.sum() * (5e-6 + h0), rtol=1e-4)
+    assert f_soft[0] < 0.99 * k.sum() * (5e-6 + h0)  # softer than the tooth alone
 
 
 def test_friction_moment_drives_the_slower_driver_forward_before_the_pitch_point(setup):
@@ -153,10 +155,10 @@ def test_friction_moment_drives_the_slower_driver_forward_before_the_pitch_point
 
 def test_each_mesh_keeps_its_own_load_grid(setup):
     # Three predictors trained on different load boxes give three different w grids. The kernel must read each
-    # mesh's tables on that mesh's own geometric grid: with h_c linear in w and independent of x, the film
-    # compliance is exact on any grid and h_c is read linearly in log w between that mesh's nodes, so the kernel's
-    # mesh forces must equal a direct evaluation of each pair's law with np.interp over log w (film
-    # h_c(w) = h0 - slope w at the nodes, gap b/2 - h_c, tooth and film compliance in series, seed Eqs. 25-28).
+    # mesh's tables on that mesh's own geometric grid and solve each pair's contact with its own film: tooth and
+    # film in series at the pair's current load, F = k_t (delta - b/2 + h_c(F / b)) (seed Eqs. 25-28). Second
+    # method: the same equation solved by scipy's brentq, with h_c read by np.interp over log w between that
+    # mesh's nodes (the film h_c(w) = h0 - slope w, independent of x, is tabulated exactly at the nodes).
     gb, geo, model, dry = setup
     h0, slope = 40e-6, 2.0e-11  # [m], [m/(N/m)]
     boxes = {"sun-planet": (1e4, 1e5), "planet-planet": (8e4, 4e5), "planet-ring": (3e5, 9e5)}
@@ -173,22 +175,27 @@ def test_each_mesh_keeps_its_own_load_grid(setup):
         assert_allclose(arrays.wgrid[m], [law.w[0], np.log(law.w[1] / law.w[0]), law.w.size], rtol=1e-15)
         assert law.w[0] == boxes[law.pair][0] and law.w[-1] == boxes[law.pair][1]
     q, _ = static_solution(model, TORQUE, mesh_offset=np.full(len(laws), 0.5 * gb.tooth.backlash))
-    # each pair's load per width: inside its own mesh's box, away from the grid points
+    # the pairs' loads of the previous step: only the solver's starting point
     wstate = np.array([[boxes[law.pair][0] + (0.31 + 0.1 * j) * np.diff(boxes[law.pair])[0] for j in range(4)]
                        for law in laws])
     _, force, _ = kernel_force(arrays, q, np.zeros(model.n_dof), 0.0, wstate=wstate)
+    b = gb.tooth.face_width
     for m, (line, law) in enumerate(zip(model.meshes, laws, strict=True)):
         d = model.projection[m] @ q
+
+        def film(w, nodes=law.w):
+            return np.interp(np.log(max(w, nodes[0])), np.log(nodes), h0 - slope * nodes)
+
         expected = 0.0
         for j in range(4):
             s = ((line.phase % 1.0) + j) * law.base_pitch
             if s > law.path_length:
                 continue
-            x = law.x_start + s
-            k = 1.0 / (1.0 / np.interp(x, law.x, law.tooth_stiffness) + slope / gb.tooth.face_width)
-            w_nodes = law.w
-            h_c = np.interp(np.log(wstate[m, j]), np.log(w_nodes), h0 - slope * w_nodes)
-            compression = d - (0.5 * gb.tooth.backlash - h_c)
-            expected += k * max(compression, 0.0)
+            k_t = np.interp(law.x_start + s, law.x, law.tooth_stiffness)
+            c0 = d - 0.5 * gb.tooth.backlash
+            if c0 + film(0.0) <= 0.0:
+                continue
+            expected += brentq(lambda F, k_t=k_t, c0=c0: F - k_t * (c0 + film(F / b)), 0.0,
+                               k_t * (c0 + film(0.0)), xtol=1e-9, rtol=1e-14)
         assert expected > 0
-        assert_allclose(force[m], expected, rtol=1e-9, err_msg=law.pair)
+        assert_allclose(force[m], expected, rtol=1e-8, err_msg=law.pair)

@@ -47,8 +47,12 @@ PRELOAD, A0 = 2.0e3, 2.0e-6  # static force [N] and initial offset from equilibr
 
 def _single_pair(zeta_m: float, zeta_s: float, mode: int, entering: bool = True) -> KernelArrays:
     """One DOF and one tabulated, lubricated mesh with one pair held at x = 0 (f_mesh = 0): tooth K_TOOTH and
-    film compliance 1/K_FILM in series, empirical damping zeta_m and squeeze damping zeta_s of that spring."""
-    nx, nw = 2, 2
+    film compliance 1/K_FILM in series, empirical damping zeta_m and squeeze damping zeta_s of that spring.
+
+    The film thins under the pair's force F = w b as h_c = -F / K_FILM (zero film at zero load, so that the
+    equilibrium is PRELOAD / K_PAIR), tabulated on a fine geometric w grid (1000 loads over 1e4-1e6 N/m: the
+    kernel's chord error in log w is below 1e-5 of A0)."""
+    nx, nw = 2, 1000
     c_crit = 2.0 * math.sqrt(K_PAIR * MASS)
     rate = zeta_s * c_crit * WIDTH / K_PAIR**2  # c = k^2 r / b  ->  r [m^2 s/N]
     prm = np.zeros((1, N_PARAM))
@@ -57,11 +61,13 @@ def _single_pair(zeta_m: float, zeta_s: float, mode: int, entering: bool = True)
     prm[0, P_CM] = zeta_m * c_crit
     prm[0, P_SQZ], prm[0, P_SQE] = mode, 1.0 if entering else 0.0
     z2, z3 = np.zeros((1, nx)), np.zeros((1, nx, nw))
+    w = np.geomspace(1e4, 1e6, nw)
+    film = np.broadcast_to(-w * WIDTH / K_FILM, (1, nx, nw)).copy()
     return KernelArrays(
         minv=np.array([1.0 / MASS]), K=np.zeros((1, 1)), C=np.zeros((1, 1)), H=np.ones((1, 1)),
         GF0=np.zeros((1, 1)), GF1=np.zeros((1, 1)), prm=prm, fm=0.0, ktab=np.full((1, nx), K_TOOTH), rtab=z2,
-        mutab=z2, wgrid=np.array([[1e4, 1e5, nw]]), hctab=z3, fwtab=z3, cotab=np.full((1, nx, nw), 1.0 / K_FILM),
-        fext=np.array([PRELOAD]), sqtab=np.full((1, nx, nw), rate))
+        mutab=z2, wgrid=np.array([[1e4, np.log(w[1] / w[0]), nw]]), hctab=film, fwtab=z3,
+        cotab=np.full((1, nx, nw), 1.0 / K_FILM), fext=np.array([PRELOAD]), sqtab=np.full((1, nx, nw), rate))
 
 
 def _decay(arrays: KernelArrays, t_end: float = 0.01, dt: float = 2e-7):

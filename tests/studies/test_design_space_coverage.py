@@ -4,9 +4,8 @@ Each pair's box (doe.space.design_space with its default margins) is handed to t
 stand-in film model, every study case of the gearbox (studies.cases.cases_from_operating, run as the main job
 runs them) is simulated, and the integrator's load counters (dynamics.integrate) give the share of pair-steps
 whose load per width fell below or above the box. The goal is at most 1 % in every mesh of every case: the
-light-torque runs near a resonance (2000-2500 rpm, 25 N m on the default gearbox) lose and regain contact every
-mesh period, so their pair loads sweep down towards zero; at 4000 rpm / 400 N m the dynamic overload reaches 1.34
-times the heaviest quasi-static load.
+light-torque runs near a resonance (2500 rpm, 25 N m on the default gearbox) swing their pair loads far below the
+quasi-static ones; at 4000 rpm / 400 N m the dynamic overload reaches 1.34 times the heaviest quasi-static load.
 """
 
 from __future__ import annotations
@@ -60,29 +59,14 @@ def _shares(gearbox) -> dict[str, float]:
     return shares
 
 
-# The known miss: near a resonance at light torque the meshes lose and regain contact and the pair loads sweep below
-# the box's floor (0.2 of the lightest quasi-static load, doe.space.DYNAMIC_LOAD_MARGIN says why it is not lower).
-# Measured with this stand-in: 3.75 % below; with the default gearbox's TEHL surrogates in the main job the vibration
-# study's light-torque cases miss (3000 rpm / 25 N m the worst, 12.9 %: with a film that thins under load the meshes
-# lose and regain contact there).
-KNOWN_MISSES = {"default dual-star": {"vibration: 2500 rpm, 25 N m"}, "example simple planetary": set()}
 GEARBOXES = {"default dual-star": None, "example simple planetary": EXAMPLE}
 
 
-@pytest.fixture(scope="module")
-def shares():
-    return {name: _shares(load_gearbox(path)) for name, path in GEARBOXES.items()}
-
-
 @pytest.mark.parametrize("name", list(GEARBOXES))
-def test_every_other_study_case_puts_at_most_one_percent_of_pair_steps_outside_the_box(shares, name):
-    over = {case: f"{share:.2%}" for case, share in shares[name].items()
-            if share > GOAL and case not in KNOWN_MISSES[name]}
+def test_no_study_case_puts_more_than_one_percent_of_pair_steps_outside_the_box(name):
+    # measured: default 0.61 % (vibration, 2500 rpm / 25 N m; 3.7 % with a floor of 0.2 instead of 0.02),
+    # example 0 %
+    shares = _shares(load_gearbox(GEARBOXES[name]))
+    assert len(shares) >= 15  # all four studies ran
+    over = {case: f"{share:.2%}" for case, share in shares.items() if share > GOAL}
     assert not over, f"pair-steps outside the w box: {over}"
-    assert len(shares[name]) >= 15  # all four studies ran
-
-
-@pytest.mark.xfail(strict=True, reason="light-torque resonance: pair loads fall below the box's floor (known miss)")
-def test_the_light_torque_resonance_case_of_the_default_gearbox_stays_inside(shares):
-    (case,) = KNOWN_MISSES["default dual-star"]
-    assert shares["default dual-star"][case] <= GOAL
