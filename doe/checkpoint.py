@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tehl_solver.provenance import canonical_json
+from tehl_solver.provenance import canonical_json, solver_source_hash
 
 try:
     import fcntl
@@ -47,16 +47,18 @@ Oracle = Callable[[dict, dict, bool], Mapping]
 
 
 def run_key(points: np.ndarray, settings: Mapping, oracle: Oracle) -> str:
-    """Identity of a run: SHA-256 of the points, the settings and the oracle's qualified name.
+    """Identity of a run: SHA-256 of the points, the settings, the oracle's qualified name and the solver's code.
 
     The points enter as their little-endian float64 bytes, the settings as their canonical JSON
-    (:func:`tehl_solver.provenance.canonical_json`); the tag names :data:`JOURNAL_VERSION`, so a key of another
-    version never matches.
+    (:func:`tehl_solver.provenance.canonical_json`), the code as :func:`tehl_solver.provenance.solver_source_hash`
+    (a finished dataset or a checkpoint of another version of the solver is never taken for this one's); the tag
+    names :data:`JOURNAL_VERSION`, so a key of another version never matches.
     """
     h = hashlib.sha256(f"tribodyn-run-v{JOURNAL_VERSION}\0".encode())
     h.update(np.ascontiguousarray(points, dtype="<f8").tobytes())
     h.update(canonical_json(dict(settings)).encode())
     h.update(f"{oracle.__module__}.{oracle.__qualname__}".encode())
+    h.update(solver_source_hash().encode())
     return h.hexdigest()
 
 

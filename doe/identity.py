@@ -46,6 +46,7 @@ def dataset_identity(metadata: Mapping) -> dict:
         "dataset_hash": metadata.get("content_hash"),
         "oracle": metadata.get("oracle"),
         "oracle_version": metadata.get("package_version"),
+        "oracle_source": metadata.get("solver_source"),  # hash of the solver's code (recorded, not matched)
     }
 
 

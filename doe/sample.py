@@ -22,6 +22,7 @@ from doe.oracle import materials_record, oracle_by_name, solver_settings, tehl_o
 from doe.runner import Oracle, run_design, run_key
 from doe.schema import INPUTS
 from doe.space import DesignSpace, as_gearbox, design_space
+from tehl_solver.provenance import solver_source_hash
 
 __all__ = ["checkpoint_path", "sample_dataset", "extend_dataset"]
 
@@ -144,6 +145,7 @@ def sample_dataset(
         "pair": pair, "n_points": n, "seed": seed, "design_space": space.to_dict(), "sampler": design.to_dict(),
         "solver": solver, "oracle": f"{oracle.__module__}.{oracle.__qualname__}", **materials_record(solver),
         "gearbox_hash": gb.content_hash(), "gearbox_name": gb.name, "inputs": list(INPUTS), "run_key": key,
+        "solver_source": solver_source_hash(),
     }
     frame = run_design(points, oracle, solver, checkpoint=checkpoint_path(out), workers=workers,
                        scheduler=scheduler, resume=resume, progress=progress)

@@ -1,8 +1,9 @@
 """Skip-if-done bookkeeping of the main job's stage folders.
 
 Each stage writes into its own folder and, when it has finished, a ``stage.json`` with a fingerprint of the
-stage name, the gearbox's content hash and the stage's settings. A later run with the same fingerprint reuses
-the stage instead of running it again; any change of gearbox or settings runs it anew.
+stage name, the gearbox's content hash, the stage's settings and the hash of the code that computed it. A later run
+with the same fingerprint reuses the stage instead of running it again; any change of gearbox, settings or code
+runs it anew (a stage computed by another version of the solver or the dynamics is never passed off as this one's).
 """
 
 from __future__ import annotations
@@ -10,16 +11,27 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from functools import lru_cache
 from pathlib import Path
 
-from tehl_solver.provenance import content_hash, json_default
+from tehl_solver.provenance import PROJECT_ROOT, content_hash, json_default, source_hash
 
-__all__ = ["StageFolder", "stage_fingerprint"]
+__all__ = ["StageFolder", "stage_fingerprint", "code_hash", "CODE_PACKAGES"]
+
+CODE_PACKAGES = ("tehl_solver", "dynamics", "doe", "surrogates", "studies")
+"""The packages whose source a stage's result depends on."""
+
+
+@lru_cache(maxsize=1)
+def code_hash() -> str:
+    """:func:`tehl_solver.provenance.source_hash` of this installation's :data:`CODE_PACKAGES` (once per process)."""
+    return source_hash(PROJECT_ROOT, CODE_PACKAGES)
 
 
 def stage_fingerprint(stage: str, gearbox, settings: dict) -> str:
-    """SHA-256 of what a stage's result depends on: its name, the gearbox and its settings."""
-    return content_hash({"stage": stage, "gearbox": gearbox.content_hash(), "settings": settings}, tag="stage")
+    """SHA-256 of what a stage's result depends on: its name, the gearbox, its settings and the code."""
+    return content_hash({"stage": stage, "gearbox": gearbox.content_hash(), "settings": settings,
+                         "code": code_hash()}, tag="stage")
 
 
 class StageFolder:

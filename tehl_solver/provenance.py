@@ -17,7 +17,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["json_default", "canonical_json", "content_hash", "short_hash", "to_jsonable"]
+__all__ = ["json_default", "canonical_json", "content_hash", "short_hash", "to_jsonable", "source_hash",
+           "solver_source_hash", "PROJECT_ROOT"]
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+"""The folder that holds the project's packages (``tehl_solver``, ``dynamics``, ...)."""
 
 
 def json_default(obj: Any) -> Any:
@@ -72,3 +76,25 @@ def content_hash(obj: Any, tag: str = "") -> str:
 def short_hash(obj: Any, n: int = 16, tag: str = "") -> str:
     """The first ``n`` hex digits of :func:`content_hash`, for ids a person reads."""
     return content_hash(obj, tag)[:n]
+
+
+def source_hash(root, packages) -> str:
+    """SHA-256 over the Python source files of ``packages`` below ``root`` (relative paths and bytes, sorted): the
+    identity of the code that computed a result."""
+    digest = hashlib.sha256()
+    for package in packages:
+        for path in sorted((Path(root) / package).rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(b"\0")
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+_SOLVER_SOURCE: list[str] = []
+
+
+def solver_source_hash() -> str:
+    """:func:`source_hash` of this installation's ``tehl_solver`` (the oracle's code), computed once per process."""
+    if not _SOLVER_SOURCE:
+        _SOLVER_SOURCE.append(source_hash(PROJECT_ROOT, ("tehl_solver",)))
+    return _SOLVER_SOURCE[0]
