@@ -226,6 +226,11 @@ def steady_state(contact: Contact, lubricant=None, solids=None, *, grid=None, da
             out = newton(grd, props, P, H0, lam, 1.0, load=0.5 * math.pi, tol=1e-9, max_iter=60)
     if out is None or not out.converged:
         P = np.sqrt(np.maximum(1.0 - X * X, 0.0))
+        if float(grd.width @ P) <= 0.0:
+            # light load: the nodes of the long inlet are farther apart than the Hertz zone; start from a pressure
+            # zone of the rigid-isoviscous width sqrt(2 R h) instead (in units of b)
+            ell = max(math.sqrt(2.0 * h_est * R) / b, 2.0 * float(np.max(np.diff(X))))
+            P = np.maximum(1.0 - (X / ell) ** 2, 0.0)
         P *= 0.5 * math.pi / float(grd.width @ P)
         H0 = h_est * R / b**2 - float(grd.K[i0] @ P)
         out = newton(grd, props, P, H0, lam, 1.0, load=0.5 * math.pi, tol=1e-9, max_iter=200)

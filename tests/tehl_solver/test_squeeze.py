@@ -9,7 +9,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
-from tehl_solver import Contact, solve
+from tehl_solver import Contact, load_lubricant, solve
 from tehl_solver import squeeze as sq
 from tehl_solver.squeeze import (
     FilmDamping,
@@ -273,3 +273,17 @@ def test_non_convergence_raises_with_residual_and_iterations(monkeypatch):
     assert info.value.iterations == 2 and info.value.residual > 0
     again = pickle.loads(pickle.dumps(info.value))
     assert again.iterations == 2 and again.residual == info.value.residual
+
+
+@pytest.mark.parametrize("w", [229.0, 1147.0])
+def test_steady_state_of_a_very_light_load_starts_cold_and_is_martins(w):
+    # The lightest corner of the default design spaces (R 25.8 mm, u_e 6.9 m/s): the grid's inlet reaches thousands
+    # of Hertz half-widths and no node lies inside |X| < 1, so the cold start cannot be the Hertz ellipse. The film
+    # at X = 0 (seed Eq. 8: H0 + X^2/2 + K P) against Martin (1916), h0 = 4.9 eta0 u_e R / w: within 1.5 %.
+    contact = Contact(R=0.0258, u_e=6.9, srr=0.0, w=w)
+    st = steady_state(contact)
+    X = st.grid.X
+    i0 = int(np.argmin(np.abs(X)))
+    h_c = (st.H0 + 0.5 * X[i0] ** 2 + st.grid.K[i0] @ st.P) * st.b**2 / contact.R
+    assert st.load(st.P) == pytest.approx(w, rel=1e-6)
+    assert h_c == pytest.approx(4.9 * load_lubricant().viscosity * contact.u_e * contact.R / w, rel=0.015)
