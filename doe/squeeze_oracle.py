@@ -28,15 +28,23 @@ import pyarrow.parquet as pq
 from doe.lhs import latin_hypercube
 from doe.oracle import register_oracle, solver_settings
 from doe.point import failure_reason
-from doe.space import as_gearbox, design_space
+from doe.space import DEFAULT_MARGINS, as_gearbox, design_space
 from tehl_solver.contact import Contact
 from tehl_solver.provenance import canonical_json, content_hash
 from tehl_solver.solve import solve
 from tehl_solver.squeeze import film_damping
 from tehl_solver.variables import INPUTS
 
-__all__ = ["SQUEEZE_OUTPUTS", "SQUEEZE_UNITS", "SQUEEZE_COLUMNS", "squeeze_oracle", "sample_squeeze",
-           "write_squeeze_dataset", "load_squeeze_dataset"]
+__all__ = ["SQUEEZE_OUTPUTS", "SQUEEZE_UNITS", "SQUEEZE_COLUMNS", "SQUEEZE_LOAD_MARGIN", "squeeze_oracle",
+           "sample_squeeze", "squeeze_design_space", "write_squeeze_dataset", "load_squeeze_dataset"]
+
+SQUEEZE_LOAD_MARGIN = (0.8, 0.4)
+"""The w margin of the squeeze designs (below, above), as shares of the quasi-static range: down to 0.2 of the
+lightest quasi-static load, not 0.02 as the steady designs (:data:`doe.space.DYNAMIC_LOAD_MARGIN`). The squeeze
+term is a low-frequency damper, least valid for a lightly loaded, just-engaging pair (docs/coupling.md), and its
+rate grows steeply as the load falls; the explicit time step is bounded by the largest rate in the tables
+(:func:`dynamics.integrate.squeeze_damping_rate`), which at 0.02 of the lightest load made the squeeze study's runs
+hundreds of times slower. Lighter loads read the rate at the box's lightest load (the queries are clipped to it)."""
 
 SQUEEZE_OUTPUTS = ("compliance_rate", "c_film", "k_film", "h_c")
 """The scalars of one squeeze point: c_film/k_film^2 [m^2 s/N] (the surrogate output), c_film [N s/m^2] and
@@ -44,6 +52,12 @@ k_film [N/m^2] at the datum R, and the isothermal central film thickness h_c [m]
 SQUEEZE_UNITS = {"compliance_rate": "m^2 s/N", "c_film": "N s/m^2", "k_film": "N/m^2", "h_c": "m"}
 SQUEEZE_COLUMNS = ("index", *INPUTS, *SQUEEZE_OUTPUTS, "status", "reason", "attempts", "wall_time")
 _METADATA_KEY = b"tribodyn-squeeze"
+
+
+def squeeze_design_space(gearbox, pair: str):
+    """The default design space of a pair's squeeze design: :func:`doe.space.design_space` with
+    :data:`SQUEEZE_LOAD_MARGIN` for w (the other margins and the sampling scales as the steady designs')."""
+    return design_space(gearbox, pair, margin={**DEFAULT_MARGINS, "w": SQUEEZE_LOAD_MARGIN})
 
 
 @register_oracle
@@ -110,7 +124,7 @@ def sample_squeeze(pair: str, n: int, seed: int, *, gearbox=None, margin=None, s
     gearbox : Gearbox, path or None
         The gearbox (None: the embedded default); supplies the oil and its inlet temperature.
     margin, scales :
-        As for :func:`doe.space.design_space` (the steady datasets' defaults when None).
+        As for :func:`doe.space.design_space`; both None: :func:`squeeze_design_space`.
     settings : mapping, optional
         Overrides of :data:`doe.oracle.DEFAULT_SETTINGS` (``grid``, ``lubricant``, ``solids``, ``T0``).
     progress : callable, optional
@@ -123,7 +137,8 @@ def sample_squeeze(pair: str, n: int, seed: int, *, gearbox=None, margin=None, s
         settings, gearbox hash, oracle name).
     """
     gb = as_gearbox(gearbox)
-    space = design_space(gb, pair, margin=margin, scales=scales)
+    space = squeeze_design_space(gb, pair) if margin is None and scales is None else design_space(
+        gb, pair, margin=margin, scales=scales)
     design = latin_hypercube(n, len(INPUTS), seed)
     points = space.from_unit(design.unit)
     solver = solver_settings(settings, gearbox=gb)

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from doe.sample import sample_dataset
+from doe.squeeze_oracle import squeeze_design_space
 from dynamics.kinematics import cached_geometry, pairs_of, static_load_per_width
 from dynamics.lubrication import TabulatedLubrication
 from dynamics.modes import gearbox_modes
@@ -50,6 +51,16 @@ __all__ = ["VARIANTS", "SqueezeStudy", "squeeze_variants", "resonance_crossings"
 
 VARIANTS = ("no squeeze", "squeeze + c_m", "squeeze only", "squeeze + c_m, not entering", "squeeze + c_m, w floor",
             "squeeze only, w floor")
+
+
+class _WithBox:
+    """A predictor seen through a box: ``box_`` [SI] clips the tabulation's queries (dynamics.squeeze_film)."""
+
+    def __init__(self, inner, box):
+        self.inner, self.box_ = inner, box
+
+    def predict(self, X):
+        return self.inner.predict(X)
 
 
 @dataclass
@@ -243,7 +254,10 @@ def run_squeeze_job(out, gearbox, *, n_train: int = 200, n_test: int = 80, n_squ
     models, steady_scores = steady_surrogates(gearbox, out / "data", n_train=n_train, n_test=n_test, workers=workers)
     extra = {"steady": steady_scores}
     if damping == "oracle":
-        predictor = SqueezeOraclePredictor.for_gearbox(gearbox)
+        # seen through the squeeze designs' boxes, as the surrogates are: the same damping tables' load range
+        oracle = SqueezeOraclePredictor.for_gearbox(gearbox)
+        predictor = {pair: _WithBox(oracle, squeeze_design_space(gearbox, pair).box(INPUTS))
+                     for pair in pairs_of(gearbox)}
     else:
         sq = squeeze_surrogates(gearbox, n_train=n_squeeze, n_test=n_squeeze_test, folder=out / "data",
                                 progress=progress)
