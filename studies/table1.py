@@ -34,7 +34,7 @@ from studies.learning_curves import table1_curves, write_learning_curves
 from studies.parity import parity_plot
 from surrogates.adaptive import AdaptiveSettings, adaptive_sample
 from surrogates.compare import box_from_metadata, compare_families, family_params, feasible_families
-from surrogates.protocol import ExtrapolationWarning
+from surrogates.protocol import ExtrapolationWarning, NonPhysicalWarning
 from surrogates.registry import save_model
 from tehl_solver.provenance import json_default, short_hash
 from tehl_solver.variables import INPUTS, OUTPUTS
@@ -171,6 +171,11 @@ def _markdown(table: pd.DataFrame, best: dict, meets: bool, settings: dict, data
             f"{_fmt(r['nrmse'], '.2e')} | {_fmt(r['mae'] * scale, '.3g')} {unit} | "
             f"{_fmt(r['max_abs_error'] * scale, '.3g')} {unit} | {r['fit_time_s']:.2f} | "
             f"{1e3 * r['predict_time_s']:.2f} |")
+    clipped = table[table["n_test_clipped"] > 0]
+    lines += [""] if len(clipped) else []
+    for _, r in clipped.iterrows():
+        lines.append(f"- {r['pair']}, {r['family']}: {int(r['n_test_clipped'])} of {int(r['n'])} test predictions of "
+                     f"h_c were negative (not physical) and are scored as 0.")
     lines += ["", "## Best family per pair", "",
               "| pair | best family | worst-output R2 | R2 >= 0.999 on both outputs |", "|---|---|---|---|"]
     for pair, fam in best.items():
@@ -257,8 +262,10 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
             _check_enough_solves(pair, name, ds)
         X, Y = train.xy(INPUTS, OUTPUTS)
         Xt, Yt = test.xy(INPUTS, OUTPUTS)
-        cmp = compare_families(X, Y, Xt, Yt, families, box=box_from_metadata(train.metadata, INPUTS),
-                               params=family_params(families, train.metadata, params))
+        with warnings.catch_warnings():  # a negative h_c returned as 0 is counted below and stated in the report
+            warnings.simplefilter("ignore", NonPhysicalWarning)
+            cmp = compare_families(X, Y, Xt, Yt, families, box=box_from_metadata(train.metadata, INPUTS),
+                                   params=family_params(families, train.metadata, params))
         paper = PAPER_TABLE1.get(pair, {})
         table = cmp.table.assign(pair=pair, paper_r2=paper.get("r2", np.nan), paper_rmse=paper.get("rmse", np.nan))
         ids = {}
@@ -267,6 +274,12 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
             ids[spec] = save_model(registry, model, pair=pair, dataset_hash=train.content_hash, metrics=metrics,
                                    identity=dataset_identity(train.metadata))
         table["model_id"] = table["family"].map(ids)
+        # test predictions of h_c that the model gave negative and that were returned as 0 (the seed's raw
+        # polynomial far from its data); a positive prediction is never exactly 0
+        hc = OUTPUTS.index("h_c")
+        zeros = {spec: int(np.sum(_predict_quiet(m, Xt)[:, hc] == 0.0)) for spec, m in cmp.models.items()}
+        table["n_test_clipped"] = [zeros[f] if o == "h_c" else 0 for f, o in zip(table["family"], table["output"],
+                                                                                   strict=True)]
         rows.append(table)
         if adaptive is not None:
             summary[pair] = _adaptive_summary(ad, table)
@@ -284,7 +297,8 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
             files[f"parity_{pair}_{output}"] = png
     table = pd.concat(rows, ignore_index=True)
     order = ["pair", "paper_r2", "paper_rmse", "family", "output", "r2", "rmse", "nrmse", "mae", "max_abs_error",
-             "n", "fit_time_s", "predict_time_s", "n_train", "n_test", "n_test_outside_box", "model_id"]
+             "n", "fit_time_s", "predict_time_s", "n_train", "n_test", "n_test_outside_box", "n_test_clipped",
+             "model_id"]
     table = table[order]
     meets = all(float(table[(table["pair"] == p) & (table["family"] == f)]["r2"].min()) >= R2_TARGET
                 for p, f in best.items())
@@ -330,5 +344,6 @@ def _check_enough_solves(pair: str, name: str, ds) -> None:
 def _predict_quiet(model, X):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExtrapolationWarning)
+        warnings.simplefilter("ignore", NonPhysicalWarning)  # counted as n_test_clipped
         return model.predict(X)
 

@@ -39,6 +39,10 @@ def test_builds_the_report_and_reuses_its_datasets(tmp_path):
     assert np.allclose(sp["paper_r2"], 0.9415) and np.allclose(sp["paper_rmse"], 0.01634)
     md = (out / "table1.md").read_text()
     assert "| sun-planet | 0.9415 | 0.01634 | rsm | h_c |" in md and "Best family per pair" in md
+    # negative film predictions returned as 0 are counted (h_c only) and each such row is stated in the report
+    assert (table.loc[table["output"] == "friction", "n_test_clipped"] == 0).all()
+    for _, r in table[table["n_test_clipped"] > 0].iterrows():
+        assert f"- {r['pair']}, {r['family']}: {r['n_test_clipped']} of {r['n']} test predictions of h_c" in md
     payload = json.loads((out / "table1.json").read_text())
     assert payload["paper_table1"] == PAPER_TABLE1 and payload["settings"]["n_test"] == 20
     assert payload["datasets"]["planet-ring/test"]["reused"] is False
