@@ -35,8 +35,8 @@ from tehl_solver.solve import solve
 from tehl_solver.squeeze import film_damping
 from tehl_solver.variables import INPUTS
 
-__all__ = ["SQUEEZE_OUTPUTS", "SQUEEZE_UNITS", "SQUEEZE_COLUMNS", "SQUEEZE_LOAD_MARGIN", "squeeze_oracle",
-           "sample_squeeze", "squeeze_design_space", "write_squeeze_dataset", "load_squeeze_dataset"]
+__all__ = ["SQUEEZE_OUTPUTS", "SQUEEZE_UNITS", "SQUEEZE_COLUMNS", "SQUEEZE_LOAD_MARGIN", "SQUEEZE_MARGINS",
+           "squeeze_oracle", "sample_squeeze", "squeeze_design_space", "write_squeeze_dataset", "load_squeeze_dataset"]
 
 SQUEEZE_LOAD_MARGIN = (0.8, 0.4)
 """The w margin of the squeeze designs (below, above), as shares of the quasi-static range: down to 0.2 of the
@@ -44,7 +44,11 @@ lightest quasi-static load, not 0.02 as the steady designs (:data:`doe.space.DYN
 term is a low-frequency damper, least valid for a lightly loaded, just-engaging pair (docs/coupling.md), and its
 rate grows steeply as the load falls; the explicit time step is bounded by the largest rate in the tables
 (:func:`dynamics.integrate.squeeze_damping_rate`), which at 0.02 of the lightest load made the squeeze study's runs
-hundreds of times slower. Lighter loads read the rate at the box's lightest load (the queries are clipped to it)."""
+hundreds of times slower. Lighter loads read the rate at the box's lightest load (the queries are clipped to it).
+The squeeze study's steady designs take the same margin, so that its film tables start where its damping tables do."""
+
+SQUEEZE_MARGINS = {**DEFAULT_MARGINS, "w": SQUEEZE_LOAD_MARGIN}
+"""The margins of the squeeze study's designs (:func:`doe.space.design_space`)."""
 
 SQUEEZE_OUTPUTS = ("compliance_rate", "c_film", "k_film", "h_c")
 """The scalars of one squeeze point: c_film/k_film^2 [m^2 s/N] (the surrogate output), c_film [N s/m^2] and
@@ -55,9 +59,9 @@ _METADATA_KEY = b"tribodyn-squeeze"
 
 
 def squeeze_design_space(gearbox, pair: str):
-    """The default design space of a pair's squeeze design: :func:`doe.space.design_space` with
-    :data:`SQUEEZE_LOAD_MARGIN` for w (the other margins and the sampling scales as the steady designs')."""
-    return design_space(gearbox, pair, margin={**DEFAULT_MARGINS, "w": SQUEEZE_LOAD_MARGIN})
+    """The design space of the squeeze study's designs: :func:`doe.space.design_space` with
+    :data:`SQUEEZE_MARGINS` (the sampling scales as the steady designs')."""
+    return design_space(gearbox, pair, margin=SQUEEZE_MARGINS)
 
 
 @register_oracle
@@ -124,7 +128,7 @@ def sample_squeeze(pair: str, n: int, seed: int, *, gearbox=None, margin=None, s
     gearbox : Gearbox, path or None
         The gearbox (None: the embedded default); supplies the oil and its inlet temperature.
     margin, scales :
-        As for :func:`doe.space.design_space`; both None: :func:`squeeze_design_space`.
+        As for :func:`doe.space.design_space`; ``margin`` None: :data:`SQUEEZE_MARGINS`.
     settings : mapping, optional
         Overrides of :data:`doe.oracle.DEFAULT_SETTINGS` (``grid``, ``lubricant``, ``solids``, ``T0``).
     progress : callable, optional
@@ -137,8 +141,7 @@ def sample_squeeze(pair: str, n: int, seed: int, *, gearbox=None, margin=None, s
         settings, gearbox hash, oracle name).
     """
     gb = as_gearbox(gearbox)
-    space = squeeze_design_space(gb, pair) if margin is None and scales is None else design_space(
-        gb, pair, margin=margin, scales=scales)
+    space = design_space(gb, pair, margin=SQUEEZE_MARGINS if margin is None else margin, scales=scales)
     design = latin_hypercube(n, len(INPUTS), seed)
     points = space.from_unit(design.unit)
     solver = solver_settings(settings, gearbox=gb)

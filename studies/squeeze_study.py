@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from doe.sample import sample_dataset
-from doe.squeeze_oracle import squeeze_design_space
+from doe.squeeze_oracle import SQUEEZE_MARGINS, squeeze_design_space
 from dynamics.kinematics import cached_geometry, pairs_of, static_load_per_width
 from dynamics.lubrication import TabulatedLubrication
 from dynamics.modes import gearbox_modes
@@ -226,8 +226,9 @@ def steady_surrogates(gearbox, folder, *, n_train: int = 200, n_test: int = 80, 
     for pair in pairs or pairs_of(gearbox):
         sets = {}
         for tag, n, s in (("train", n_train, seed), ("test", n_test, seed + 1)):
+            # the squeeze designs' w floor: the film tables then start where the damping tables do
             sets[tag] = sample_dataset(pair, n, s, folder / f"steady-{pair}-{tag}-n{n}-s{s}.parquet",
-                                       gearbox=gearbox, workers=workers, resume=True)
+                                       gearbox=gearbox, workers=workers, resume=True, margin=SQUEEZE_MARGINS)
         meta = sets["train"].metadata
         params = family_params(["gp"], meta)["gp"]
         model = make_model("gp", box=box_from_metadata(meta), **params).fit(*sets["train"].xy(INPUTS, OUTPUTS))
