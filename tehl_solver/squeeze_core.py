@@ -245,7 +245,7 @@ def newton(mesh, props, P, H0, lam, kappa, *, a_t=0.0, s=None, load=None, tol=1e
             M = np.block([[J, Jh[:, None]], [width[None, :], np.zeros((1, 1))]])
             b = np.concatenate((rhs, [-load_err]))
         try:
-            delta = sla.solve(M, b, check_finite=False)
+            delta = _equilibrated_solve(M, b)
         except (ValueError, np.linalg.LinAlgError):
             break
         if not np.all(np.isfinite(delta)):
@@ -275,7 +275,15 @@ def active_solve(lin: Linearisation, rhs: np.ndarray) -> np.ndarray:
     J, ci = _reduced(lin)
     b = np.array(rhs, dtype=float)
     b[ci] = 0.0
-    return sla.solve(J, b, check_finite=False)
+    return _equilibrated_solve(J, b)
+
+
+def _equilibrated_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``M x = b`` with rows, then columns, scaled to unit largest entry: at light loads the long inlet's cells and
+    the load row differ by many decades in scale (the unscaled matrix's rcond fell to 1e-23 there)."""
+    r = 1.0 / np.maximum(np.max(np.abs(M), axis=1), 1e-300)
+    c = 1.0 / np.maximum(np.max(np.abs(M * r[:, None]), axis=0), 1e-300)
+    return c * sla.solve(M * r[:, None] * c[None, :], b * r, check_finite=False)
 
 
 def rigid_squeeze_closed_form(R: float, h0: float, V: float, eta: float) -> float:
