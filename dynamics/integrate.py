@@ -180,11 +180,7 @@ def _cell(x, x0, dx, nx):
 @nb.njit(cache=True, fastmath=_FAST)
 def _at(table, m, i, i1, f, s, nw):
     """Bilinear interpolation of ``table[m]`` between x nodes i, i1 (weight f) at load index s."""
-    k = min(int(s), nw - 2) if nw > 1 else 0
-    g = s - k if nw > 1 else 0.0
-    k1 = k + 1 if nw > 1 else k
-    return ((table[m, i, k] * (1 - g) + table[m, i, k1] * g) * (1 - f)
-            + (table[m, i1, k] * (1 - g) + table[m, i1, k1] * g) * f)
+    return _at_slope(table, m, i, i1, f, s, nw)[0]
 
 
 @nb.njit(cache=True, fastmath=_FAST)
@@ -210,8 +206,8 @@ def _film_contact(hctab, m, i, i1, f, w0, dlw, nw, k, c_drive, c_back, guess, wi
     Newton's method on g(F) = F - k (c0 + h_c(F / b)) with the exact slope of the table (linear in log w between
     its nodes), inside the bracket [0, k (c0 + h_c(w_0))] (h_c(w_0), the film of the lightest tabulated load, is
     the thickest), from the pair's force of the previous step (``guess`` [N]); bisection when a step leaves the
-    bracket; stopped when a step is below 1e-7 of the bracket (the returned load position is that of the last
-    evaluation, within that step of F).
+    bracket; stopped when a step is below 1e-5 of the bracket's upper end (the returned load position is that of
+    the last evaluation, within that step of F).
 
     Returns
     -------

@@ -16,7 +16,7 @@ from tehl_solver import Contact, solve
 from tehl_solver.squeeze import film_damping
 from tehl_solver.variables import INPUTS, OUTPUTS
 
-__all__ = ["OraclePredictor", "SqueezeOraclePredictor"]
+__all__ = ["OraclePredictor", "SqueezeOraclePredictor", "BoxedPredictor"]
 
 _COLUMN = {name: i for i, name in enumerate(INPUTS)}
 _H_C, _FRICTION = OUTPUTS.index("h_c"), OUTPUTS.index("friction")
@@ -105,3 +105,17 @@ class SqueezeOraclePredictor:
             out[i] = fd.compliance_rate
             self.n_solves += 1
         return out
+
+
+class BoxedPredictor:
+    """A predictor seen through a box: ``box_`` [SI, (2, 4) in INPUTS order] makes the lubrication tables clip their
+    queries to it and span its load range, as they do for a surrogate trained on that box (``inner`` is the wrapped
+    predictor; None leaves the tables' own defaults)."""
+
+    def __init__(self, inner, box):
+        self.inner = inner
+        if box is not None:
+            self.box_ = box
+
+    def predict(self, X):
+        return self.inner.predict(X)

@@ -11,23 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from dynamics.lubrication import OraclePredictor, TabulatedLubrication
+from dynamics.oracle_predictors import BoxedPredictor
 from dynamics.simulate import simulate
 
 __all__ = ["coupling_check", "write_coupling_check"]
 
 TOLERANCE = 0.02  #: largest accepted relative difference of RMS and peak-to-peak mesh force [-]
-
-
-class _BoxedOracle:
-    """The oracle seen through the surrogate's training box, so that both tables use the same (x, w) grid."""
-
-    def __init__(self, inner, box):
-        self.inner = inner
-        if box is not None:
-            self.box_ = box
-
-    def predict(self, X):
-        return self.inner.predict(X)
 
 
 def _mesh_agreement(fs: np.ndarray, fo: np.ndarray, static: float) -> dict:
@@ -71,7 +60,7 @@ def coupling_check(
     n_x, n_w = grid
     boxes = {pair: getattr(p, "box_", None) for pair, p in predictors.items()}
     # the oracle with the gearbox's own oil and inlet temperature, as the surrogates' training designs had it
-    oracle = {pair: _BoxedOracle(OraclePredictor.for_gearbox(gb, thermal=True), boxes[pair]) for pair in predictors}
+    oracle = {pair: BoxedPredictor(OraclePredictor.for_gearbox(gb, thermal=True), boxes[pair]) for pair in predictors}
     # warm-up: the first run of a process compiles (or loads from cache) the integrator; time neither run with it
     simulate(gb, speed_rpm, torque_nm, duration=1e-3, transient=0.0)
     t0 = time.perf_counter()

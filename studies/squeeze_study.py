@@ -35,7 +35,7 @@ from doe.squeeze_oracle import SQUEEZE_MARGINS, squeeze_design_space
 from dynamics.kinematics import cached_geometry, pairs_of, static_load_per_width
 from dynamics.lubrication import TabulatedLubrication
 from dynamics.modes import gearbox_modes
-from dynamics.oracle_predictors import SqueezeOraclePredictor
+from dynamics.oracle_predictors import BoxedPredictor, SqueezeOraclePredictor
 from dynamics.simulate import simulate
 from dynamics.system import build_system
 from studies.seed_studies import FIGURE_PAIRS, run_study
@@ -51,16 +51,6 @@ __all__ = ["VARIANTS", "SqueezeStudy", "squeeze_variants", "resonance_crossings"
 
 VARIANTS = ("no squeeze", "squeeze + c_m", "squeeze only", "squeeze + c_m, not entering", "squeeze + c_m, w floor",
             "squeeze only, w floor")
-
-
-class _WithBox:
-    """A predictor seen through a box: ``box_`` [SI] clips the tabulation's queries (dynamics.squeeze_film)."""
-
-    def __init__(self, inner, box):
-        self.inner, self.box_ = inner, box
-
-    def predict(self, X):
-        return self.inner.predict(X)
 
 
 @dataclass
@@ -257,7 +247,7 @@ def run_squeeze_job(out, gearbox, *, n_train: int = 200, n_test: int = 80, n_squ
     if damping == "oracle":
         # seen through the squeeze designs' boxes, as the surrogates are: the same damping tables' load range
         oracle = SqueezeOraclePredictor.for_gearbox(gearbox)
-        predictor = {pair: _WithBox(oracle, squeeze_design_space(gearbox, pair).box(INPUTS))
+        predictor = {pair: BoxedPredictor(oracle, squeeze_design_space(gearbox, pair).box(INPUTS))
                      for pair in pairs_of(gearbox)}
     else:
         sq = squeeze_surrogates(gearbox, n_train=n_squeeze, n_test=n_squeeze_test, folder=out / "data",

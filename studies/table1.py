@@ -276,8 +276,9 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
         table["model_id"] = table["family"].map(ids)
         # test predictions of h_c that the model gave negative and that were returned as 0 (the seed's raw
         # polynomial far from its data); a positive prediction is never exactly 0
+        predictions = {spec: _predict_quiet(m, Xt) for spec, m in cmp.models.items()}
         hc = OUTPUTS.index("h_c")
-        zeros = {spec: int(np.sum(_predict_quiet(m, Xt)[:, hc] == 0.0)) for spec, m in cmp.models.items()}
+        zeros = {spec: int(np.sum(pred[:, hc] == 0.0)) for spec, pred in predictions.items()}
         table["n_test_clipped"] = [zeros[f] if o == "h_c" else 0 for f, o in zip(table["family"], table["output"],
                                                                                    strict=True)]
         rows.append(table)
@@ -290,7 +291,7 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
         best[pair] = str(worst.idxmax())
         best_ids[pair] = ids[best[pair]]
         for j, output in enumerate(OUTPUTS):
-            preds = {spec: _predict_quiet(m, Xt)[:, j] for spec, m in cmp.models.items()}
+            preds = {spec: pred[:, j] for spec, pred in predictions.items()}
             r2 = {spec: cmp.evaluations[spec].score(output).r2 for spec in cmp.models}
             png = out / f"parity_{pair}_{output}.png"
             parity_plot(png, pair, output, Yt[:, j], preds, r2)

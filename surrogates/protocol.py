@@ -160,7 +160,7 @@ class Surrogate(RegressorMixin, BaseEstimator):
             raise ValueError(f"inputs {[self.input_names_[i] for i in np.flatnonzero(both)]} are asked for both a "
                              f"log and an asinh transform; choose one")
         self.per_load_outputs_, self.load_column_ = per_load_mask(
-            getattr(self, "per_load_outputs", None), self.input_names_, self.output_names_, X)
+            self.per_load_outputs, self.input_names_, self.output_names_, X)
         Y = self._per_load(Y, X, np.divide)
         self.log_outputs_ = log_mask(self.log_outputs, self.output_names_, Y, None, "log_outputs")
         self.nonneg_outputs_ = np.array([name in NON_NEGATIVE_OUTPUTS and bool(np.all(Y[:, j] >= 0.0))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -90,11 +91,7 @@ def source_hash(root, packages) -> str:
     return digest.hexdigest()
 
 
-_SOLVER_SOURCE: list[str] = []
-
-
+@lru_cache(maxsize=1)
 def solver_source_hash() -> str:
     """:func:`source_hash` of this installation's ``tehl_solver`` (the oracle's code), computed once per process."""
-    if not _SOLVER_SOURCE:
-        _SOLVER_SOURCE.append(source_hash(PROJECT_ROOT, ("tehl_solver",)))
-    return _SOLVER_SOURCE[0]
+    return source_hash(PROJECT_ROOT, ("tehl_solver",))

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from doe.space import design_space
@@ -23,28 +22,17 @@ from dynamics.simulate import simulate
 from studies.cases import STUDIES, cases_from_operating
 from studies.seed_studies import tip_relief_design
 from tehl_solver.variables import INPUTS
+from tests.dynamics.test_out_of_box import FilmModel
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "simple_planetary.toml"
 GOAL = 0.01  # at most 1 % of a mesh's pair-steps outside the box
 
 
-class FilmOnBox:
-    """Stand-in surrogate on a design-space box: a Dowson-Higginson-like film h_c ~ u_e^0.7 w^-0.13 R^0.43 and
-    a tanh traction (SI); only its box matters to the counters."""
-
-    def __init__(self, box: np.ndarray):
-        self.box_ = box
-
-    def predict(self, X):
-        R, srr, u_e, w = np.asarray(X, dtype=float).T
-        h = 1e-7 * (u_e / 5.0) ** 0.7 * (w / 1e5) ** -0.13 * (R / 0.01) ** 0.43
-        return np.column_stack([h, 0.04 * w * np.tanh(srr / 0.02)])
-
-
 def _shares(gearbox) -> dict[str, float]:
     """Per study case, the largest share of a mesh's pair-steps whose load lies outside the w box."""
-    lubrication = TabulatedLubrication({p: FilmOnBox(design_space(gearbox, p).box(INPUTS)) for p in pairs_of(gearbox)},
-                                       name="film on the default boxes", out_of_box="clip")
+    boxes = {p: design_space(gearbox, p).box(INPUTS) for p in pairs_of(gearbox)}
+    films = {p: FilmModel(**dict(zip(INPUTS, box.T, strict=True))) for p, box in boxes.items()}
+    lubrication = TabulatedLubrication(films, name="film on the default boxes", out_of_box="clip")
     cases = cases_from_operating(gearbox)
     relieved = tip_relief_design(gearbox, cases.relief_design_torque_nm)[0]
     shares = {}
