@@ -3,7 +3,8 @@ settings, spectra.
 
 The Parquet file holds one row per sample: ``time`` [s], ``force/<pair>/<set>`` [N], ``acceleration/<body>``
 [m/s^2], ``bearing_force/<body>`` [N], ``speed_fluctuation/<body>`` [rad/s]. Its schema metadata key
-``tribodyn`` holds the JSON of the settings, the static mesh forces, the mesh frequency and the summary.
+``tribodyn`` holds the JSON of the settings, the static mesh forces, the mesh frequency, the summary and the
+run's responses (:mod:`dynamics.responses`; NaN written as null).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["SimulationResult", "BENCH_NYQUIST_HZ", "lowpass", "Spectrum", "spectrum", "result_frame",
-           "write_result", "read_result", "METADATA_KEY"]
+           "write_result", "read_result", "METADATA_KEY", "meta_responses"]
 
 METADATA_KEY = b"tribodyn"
 BENCH_NYQUIST_HZ = 9600.0  #: half the 19.2 kHz sampling rate of the seed's test bench (section 5) [Hz]
@@ -51,6 +52,7 @@ def write_result(result, path: str | Path) -> Path:
         "mesh_names": list(result.mesh_names),
         "static_mesh_force": result.static_mesh_force.tolist(),
         "mesh_frequency": result.mesh_frequency,
+        "responses": meta_responses(result),
     }
     table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                            METADATA_KEY: json.dumps(meta, default=float).encode()})
@@ -63,6 +65,13 @@ def write_result(result, path: str | Path) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def meta_responses(result) -> dict | None:
+    """The run's responses as the Parquet metadata and the summary hold them (NaN as None, JSON null)."""
+    if result.responses is None:
+        return None
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.responses.items()}
 
 
 def read_result(path: str | Path):
@@ -139,6 +148,11 @@ class SimulationResult:
     #: w range or was zero (entering), the fraction of positions with R, srr or u_e outside the predictor's box,
     #: box and w range, and the worst mesh (:func:`dynamics.lubrication.load_excursions`); None when dry
     out_of_box: dict | None = None
+    #: the tooth pairs re-evaluated at the records (:func:`dynamics.responses.mesh_tribology`): friction power and
+    #: thinnest film per record and mesh, base-circle speeds, composite roughness, input power; None: not evaluated
+    tribology: dict | None = None
+    #: the run's responses, flat keys ``<scope>.<quantity>`` in SI units (:func:`dynamics.responses.system_responses`)
+    responses: dict | None = None
 
     def dynamic_factor(self) -> np.ndarray:
         """max |F_dyn| / F_static per mesh [-]."""
@@ -177,4 +191,6 @@ class SimulationResult:
             "wall_time_s": self.wall_time,
             "timings_s": self.timings,
             "out_of_box": self.out_of_box,
+            # NaN (min_lambda of a dry run) as None: JSON null
+            "responses": meta_responses(self),
         }

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -22,6 +23,7 @@ from dynamics.integrate import LOAD_COLUMNS, choose_step, run_kernel, squeeze_da
 from dynamics.lubrication import load_excursions
 from dynamics.model import CARRIER, PlanetaryModel, contact_static_solution, static_solution
 from dynamics.plots import plot_result
+from dynamics.responses import mesh_tribology, system_responses
 from dynamics.results import BENCH_NYQUIST_HZ, SimulationResult, lowpass, write_result
 from dynamics.system import BuiltSystem, build_system, kernel_arrays, mean_mode_force
 
@@ -228,9 +230,23 @@ def simulate(gearbox, speed_rpm: float, torque_nm: float, *, duration: float = 0
     }
     out_of_box = _out_of_box(system, lubrication, names, counts, extremes)
     wall = time.perf_counter() - t_start
-    log.info("simulated %.3g s (+%.3g s transient) in %.2f s wall, dt = %.3g s", duration, transient, wall, dt)
-    return SimulationResult(settings, t, names, F, static_force, bearing, acc, speed_fl, f_mesh, dt, wall,
-                            {"setup": t_setup, "integration": t_int, "steps": n_steps}, out_of_box)
+    return _with_responses(SimulationResult(settings, t, names, F, static_force, bearing, acc, speed_fl, f_mesh, dt,
+                                            wall, {"setup": t_setup, "integration": t_int, "steps": n_steps},
+                                            out_of_box), system, arrays, Q, V)
+
+
+def _with_responses(result: SimulationResult, system: BuiltSystem, arrays, Q, V) -> SimulationResult:
+    """The result with its tooth pairs re-evaluated at the records and its responses (:mod:`dynamics.responses`);
+    their time is ``timings["responses"]`` [s]."""
+    t0 = time.perf_counter()
+    s = result.settings
+    log.info("simulated %.3g s (+%.3g s transient) in %.2f s wall, dt = %.3g s", s["duration_s"], s["transient_s"],
+             result.wall_time, result.time_step)
+    tribology = mesh_tribology(system.gearbox, system.geometry, system.model, arrays, s["speed_rpm"], s["torque_nm"],
+                               result.time, Q, V)
+    result = replace(result, tribology=tribology)
+    responses = system_responses(result)
+    return replace(result, responses=responses, timings={**result.timings, "responses": time.perf_counter() - t0})
 
 
 def _integrate(arrays, q0, dt: float, n_steps: int, n_skip: int, stride: int):
