@@ -94,7 +94,8 @@ def mesh_tribology(gearbox, geometry: SetGeometry, model, arrays: KernelArrays, 
     -------
     dict
         ``power_loss_w`` (n, nm): sum over the pairs of friction force times sliding speed (nominal and
-        vibration part) [W]; ``min_film_m`` (n, nm): the thinnest h_c of the pairs in contact [m] (NaN: dry or
+        vibration part) [W]; ``power_loss_vibration_w`` (n, nm): its vibration part, friction force times
+        -(g0 + x g1) . v [W]; ``min_film_m`` (n, nm): the thinnest h_c of the pairs in contact [m] (NaN: dry or
         none in contact); ``line_speed_m_s`` (nm,): base-circle speed r_b,A |w_A - w_c| [m/s];
         ``composite_roughness_m`` (nm,) [m]; ``input_power_w``: T_sun w_sun [W]; ``roughness_rule``.
     """
@@ -105,7 +106,8 @@ def mesh_tribology(gearbox, geometry: SetGeometry, model, arrays: KernelArrays, 
     for m, pair in enumerate(pairs):
         on = np.isfinite(ps.x[:, m])
         u_nom[:, m][on] = nominal_sliding_speed(geometry, pair, speed_rpm, ps.x[:, m][on])
-    power = (ps.friction * (u_nom + ps.vibration_sliding)).sum(axis=2)
+    vibration = (ps.friction * ps.vibration_sliding).sum(axis=2)
+    power = (ps.friction * u_nom).sum(axis=2) + vibration
     film = ps.film
     has_film = np.isfinite(film).any(axis=2)
     min_film = np.full(power.shape, np.nan)
@@ -113,8 +115,8 @@ def mesh_tribology(gearbox, geometry: SetGeometry, model, arrays: KernelArrays, 
     line_speed = [geometry.meshes[p].driver.base_radius * abs(speeds[f"{geometry.meshes[p].driver.name}_rel"])
                   for p in pairs]
     rough = {p: composite_roughness(gearbox, geometry, p) for p in set(pairs)}
-    return {"power_loss_w": power, "min_film_m": min_film, "line_speed_m_s": np.array(line_speed),
-            "composite_roughness_m": np.array([rough[p] for p in pairs]),
+    return {"power_loss_w": power, "power_loss_vibration_w": vibration, "min_film_m": min_film,
+            "line_speed_m_s": np.array(line_speed), "composite_roughness_m": np.array([rough[p] for p in pairs]),
             "input_power_w": float(torque_nm) * speeds["sun"], "roughness_rule": ROUGHNESS_RULE}
 
 
