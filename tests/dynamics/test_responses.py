@@ -8,6 +8,7 @@ import pytest
 
 from dynamics.gearbox import load_gearbox
 from dynamics.integrate import kernel_force, run_kernel
+from dynamics.lubrication import TabulatedLubrication
 from dynamics.pair_states import pair_states
 from dynamics.responses import (
     QUANTITIES,
@@ -20,6 +21,7 @@ from dynamics.responses import (
 from dynamics.results import read_result, write_result
 from dynamics.simulate import kernel_input, simulate
 from dynamics.system import build_system
+from tehl_solver.variables import INPUTS
 
 
 @pytest.fixture(scope="module")
@@ -106,3 +108,45 @@ def test_composite_roughness_of_the_default_gearbox():
     # [roughness] Ra 0.4 um on every flank: sigma = 1.2533 sqrt(2) 0.4 um = 0.709 um
     assert composite_roughness(gearbox, geo, "sun-planet") == pytest.approx(RQ_PER_RA * math.sqrt(2) * 0.4e-6)
     assert RQ_PER_RA == pytest.approx(1.2533, abs=1e-4)
+
+
+class ConstantTraction:
+    """Stand-in film model: a Dowson-Higginson-like film h_c = 1e-7 (u_e / 5)^0.7 (w / 1e5)^-0.13 (R / 0.01)^0.43 [m]
+    and a traction of a constant coefficient, 0.1 w [N/m] (SI)."""
+
+    box_ = np.array([[1e-4, -10.0, 1e-3, 1.0], [1.0, 10.0, 1e3, 1e8]])
+
+    @staticmethod
+    def film(R, u_e, w):
+        return 1e-7 * (u_e / 5.0) ** 0.7 * (w / 1e5) ** -0.13 * (R / 0.01) ** 0.43
+
+    def predict(self, X):
+        X = np.asarray(X, dtype=float)
+        R, u_e, w = (X[:, INPUTS.index(name)] for name in ("R", "u_e", "w"))
+        return np.column_stack([self.film(R, u_e, w), 0.1 * w])
+
+
+def test_lubricated_loss_and_lambda_with_a_constant_traction_coefficient(dry_run):
+    gearbox = load_gearbox()
+    run = simulate(gearbox, 3000.0, 100.0, duration=0.01, transient=0.01,
+                   lubrication=TabulatedLubrication(ConstantTraction(), out_of_box="clip"))
+    r, dry = run.responses, dry_run.responses
+    for pair in ("sun-planet", "planet-planet", "planet-ring", "gearbox"):
+        # traction 0.1 w is the dry run's boundary friction mu = 0.1; the film's compliance in series with the
+        # teeth moves the load sharing a little (measured: +1.2 to +1.4 per cent)
+        assert r[f"{pair}.power_loss_w"] == pytest.approx(dry[f"{pair}.power_loss_w"], rel=0.03), pair
+    geo = build_system(gearbox, 3000.0, 100.0).geometry
+    speeds = geo.carrier_speeds(3000.0)
+    for pair, mesh in geo.meshes.items():
+        x = np.linspace(mesh.x_start, mesh.x_end, 401)
+        rho_a, rho_b = mesh.radii_of_curvature(x)
+        u_e = 0.5 * (abs(speeds[f"{mesh.driver.name}_rel"]) * rho_a + abs(speeds[f"{mesh.driven.name}_rel"]) * rho_b)
+        R = mesh.reduced_radius(x)
+        names = [i for i, n in enumerate(run.mesh_names) if n.startswith(pair + "/")]
+        heaviest = np.abs(run.mesh_force[:, names]).max() / gearbox.tooth.face_width
+        lightest = 0.3 * abs(run.static_mesh_force[names[0]]) / gearbox.tooth.face_width
+        sigma = composite_roughness(gearbox, geo, pair)
+        # the thinnest film lies between the model's film at the heaviest and at a light load, at the worst place
+        lo = ConstantTraction.film(R, u_e, heaviest).min() / sigma
+        hi = ConstantTraction.film(R, u_e, lightest).min() / sigma
+        assert lo * (1 - 1e-3) <= r[f"{pair}.min_lambda"] <= hi, pair
