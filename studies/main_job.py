@@ -12,7 +12,10 @@ with the same settings and gearbox skips a stage whose ``stage.json`` matches, s
 5. ``coupling_check``: a short run with the best surrogates in the loop against the same run with the oracle in
    the loop (agreement and speed-up);
 6. ``studies``: the seed's speed, torque, modification and vibration studies, dry against lubricated;
-7. ``report.md`` linking every table and plot.
+7. ``views``, ``load_sharing``: the engineer's views; planet load sharing under a pin position error;
+8. ``efficiency_map``: the gearbox's tooth-friction efficiency over its speed and torque ranges, dry and with the
+   surrogates (:mod:`studies.efficiency_map`);
+9. ``report.md`` linking every table and plot.
 
 The dynamics takes any object with ``predict``; the surrogates are loaded from the registry by id.
 """
@@ -34,6 +37,7 @@ from dynamics.lubrication import OUT_OF_BOX_POLICIES, TabulatedLubrication
 from dynamics.modes import gearbox_modes
 from studies.cases import STUDIES, StudyCases, cases_from_operating, load_study_cases
 from studies.coupling_check import coupling_check, write_coupling_check
+from studies.efficiency_map import efficiency_map_report
 from studies.gearbox_map import gearbox_lubrication_map
 from studies.geometry_summary import format_geometry, geometry_summary
 from studies.html_report import write_html_report
@@ -176,6 +180,8 @@ def run_main_job(
     run_stage("views", {"models": t1["best_model_ids"], **ViewsSettings().to_dict()},
               lambda d: run_views(gb, d, out / "table1", predictors, workers=settings.workers))
     run_stage("load_sharing", {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)}, lambda d: _stage_load_sharing(gb, d))
+    run_stage("efficiency_map", {"models": t1["best_model_ids"], **EFFICIENCY_MAP_GRID},
+              lambda d: _stage_efficiency_map(gb, d, predictors, settings))
     stages["models"] = {"ids": t1["best_model_ids"], "foreign": foreign}
     report = out / "report.md"
     report.write_text(main_job_report(gb, out, stages, time.perf_counter() - t_job))
@@ -253,6 +259,20 @@ def _stage_load_sharing(gb, d: Path) -> dict:
             "dynamic_k_gamma_25um": entry["dynamic_25um"]["k_gamma"],
             "dynamic_k_gamma_peak_25um": entry["dynamic_25um"]["k_gamma_peak"],
             "floating_sun_k_gamma_25um": entry["floating_sun_k_gamma_25um"]}
+
+
+EFFICIENCY_MAP_GRID = {"n_speed": 4, "n_torque": 4, "cycles": 10, "transient_cycles": 20}
+"""The efficiency-map stage's grid over the operating ranges and its mesh periods recorded and discarded per run."""
+
+
+def _stage_efficiency_map(gb, d: Path, predictors: dict, settings: MainJobSettings) -> dict:
+    """Gearbox efficiency over the speed and torque ranges, dry and with the job's film surrogates
+    (:func:`studies.efficiency_map.efficiency_map_report`)."""
+    lubrication = TabulatedLubrication(predictors, name="best surrogate per pair", out_of_box=settings.out_of_box)
+    report = efficiency_map_report(gb, {"dry": None, "tehl": lubrication}, **EFFICIENCY_MAP_GRID,
+                                   workers=settings.workers, out_dir=d, show_progress=True)
+    return {"files": report["files"], "maps": report["maps"], "speeds_rpm": report["speeds_rpm"],
+            "torques_nm": report["torques_nm"]}
 
 
 def _stage_lubrication_map(gb, d: Path) -> dict:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from studies.efficiency_map import EFFICIENCY_MAP_HEADING, efficiency_map_section
 from studies.html_report import heading_slug
 from studies.table1 import PAPER_TABLE1
 
 __all__ = ["STAGES", "main_job_report"]
 
-STAGES = ("gearbox", "table1", "lubrication_map", "modes", "coupling_check", "studies", "views", "load_sharing")
+STAGES = ("gearbox", "table1", "lubrication_map", "modes", "coupling_check", "studies", "views", "load_sharing",
+          "efficiency_map")
 """The main job's stages in the order they run."""
 
 
@@ -97,6 +99,8 @@ def _answers(stages: dict, wall: float) -> list[str]:
                                      f"{worst[1]['mesh']})"),
         ("Load-sharing factor K_gamma at the nominal point, 25 um tangential pin error on set 1",
          _load_sharing_cell(stages.get("load_sharing"))),
+        ("Gearbox efficiency over the operating ranges (tooth friction only)",
+         _efficiency_cell(stages.get("efficiency_map"))),
         ("Run time", f"{wall:.1f} s (stages reused from an earlier run count as 0)"),
     ]
     lines = ["## Answers", "", "| question | answer |", "|---|---|", *(f"| {q} | {a} |" for q, a in rows), ""]
@@ -106,10 +110,20 @@ def _answers(stages: dict, wall: float) -> list[str]:
         sections.append("The engineer's views")
     if "load_sharing" in stages:
         sections.append(LOAD_SHARING_HEADING)
+    if "efficiency_map" in stages:
+        sections.append(EFFICIENCY_MAP_HEADING)
     return lines + ["**Contents:** " + " · ".join(f"[{name}](#{heading_slug(name)})" for name in sections), ""]
 
 
 LOAD_SHARING_HEADING = "Load sharing under a pin position error"
+
+
+def _efficiency_cell(stage: dict | None) -> str:
+    maps = (stage or {}).get("maps") or {}
+    if not maps:
+        return "n/a"
+    return "; ".join(f"{label} {100 * m['efficiency_min']:.2f} to {100 * m['efficiency_max']:.2f} %"
+                     for label, m in maps.items())
 
 
 def _load_sharing_cell(ls: dict | None) -> str:
@@ -187,4 +201,5 @@ def main_job_report(gb, out: Path, stages: dict, wall: float) -> str:
                   "- [K_gamma against torque for 10, 25 and 50 um on set 1's pin, held and floating sun; the nominal "
                   "point's dynamic sharing](load_sharing/load_sharing.md)",
                   "- [plot](load_sharing/k_gamma_gearbox.png)"]
+    lines += efficiency_map_section(out, stages.get("efficiency_map"))
     return "\n".join(lines) + "\n"
