@@ -714,5 +714,32 @@ def response_command(torque_nm: Torque, speed_from: Annotated[float, _opt("--fro
     emit({k: val for k, val in report.items() if k != "rows"} if as_json else report, as_json, text.response_text)
 
 
+# -------------------------------------------------- efficiency map over the operating ranges (tooth friction)
+NTorques = Annotated[int, _opt("--n-torques", "Grid torques over the gearbox's torque range.")]
+Cycles = Annotated[int, _opt("--cycles", "Mesh periods recorded per run (after --transient-cycles discarded).")]
+TransientCycles = Annotated[int, _opt("--transient-cycles", "Mesh periods discarded before recording.")]
+
+
+@command("efficiency-map")
+def efficiency_map_command(gearbox_file: GearboxFile = None, lubrication: Lubrication = "dry", models: Models = None,
+                           model_ids: ModelIds = None, allow_foreign: AllowForeign = False, n_speeds: NSpeeds = 4,
+                           n_torques: NTorques = 4, cycles: Cycles = 10, transient_cycles: TransientCycles = 20,
+                           workers: Workers = 1, scheduler: Scheduler = None, out: Views = None,
+                           as_json: Json = False) -> None:
+    """Gearbox efficiency (tooth friction) over the [operating] speed and torque ranges, dry and/or lubricated."""
+    from studies.efficiency_map import efficiency_map_report
+    from studies.surrogate_models import named_lubrications
+
+    v.workers("--workers", workers), v.scheduler("--scheduler", scheduler)
+    v.points("--n-speeds", n_speeds), v.points("--n-torques", n_torques)
+    v.points("--cycles", cycles, 1), v.points("--transient-cycles", transient_cycles, 1)
+    gb = dyn.load_gearbox(gearbox_file)
+    laws = named_lubrications(lubrication, models, model_ids or (), gearbox=gb, allow_foreign=allow_foreign)
+    report = efficiency_map_report(gb, laws, n_speed=n_speeds, n_torque=n_torques, cycles=cycles,
+                                   transient_cycles=transient_cycles, workers=None if scheduler else workers,
+                                   scheduler=scheduler, out_dir=outputs().folder("--out", out), show_progress=True)
+    emit(report, as_json, text.efficiency_map_text)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(app())

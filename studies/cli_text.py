@@ -239,3 +239,16 @@ def os_error_text(exc: OSError) -> str:
     if exc.filename2 is not None:
         where += f" -> {exc.filename2!s}"
     return f"file system error{where}: {exc.strerror or exc} ({code}){notes}"
+
+
+def efficiency_map_text(report: dict) -> str:
+    """The gearbox efficiency [%] per label: its range and the grid (speed rows, torque columns)."""
+    lines = []
+    for label, grid in report["efficiency"].items():
+        m = report["maps"][label]
+        lines.append(f"{label}: gearbox efficiency {100 * m['efficiency_min']:.3f} to "
+                     f"{100 * m['efficiency_max']:.3f} % (tooth friction only; {m['failed']} failed runs)")
+        lines.append("  " + "rpm \\ N m".rjust(10) + "".join(f"{t:>10g}" for t in report["torques_nm"]))
+        lines += [f"  {n:>10g}" + "".join(f"{100 * e:>10.3f}" for e in row)
+                  for n, row in zip(report["speeds_rpm"], grid, strict=True)]
+    return "\n".join(lines + _files(report["files"]))
