@@ -96,68 +96,78 @@ def _lub_pair(s_, sqtab, m, x, k, e, d, dd, w):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _mesh_pairs(t, q, v, s_, m, wstate, wnew, sqtab, doff, X, F, FF, HC, UV):
-    """The pairs of mesh m at state (t, q, v), as :func:`dynamics.integrate._rhs`'s pair loop computes them."""
+def _pairs_at(b, t, q, v, s_, wstate, wnew, lub_only, sqtab, doff, X, F, FF, HC, UV):
+    """The pairs of every mesh (``lub_only``: of the lubricated ones) at record b's state (t, q, v), as
+    :func:`dynamics.integrate._rhs`'s pair loop computes them (one call per record: the compiled arrays are
+    passed once)."""
     prm, hidx, hval = s_.prm, s_.hidx, s_.hval
     nh, nx = hidx.shape[1], s_.ktab.shape[1]
-    d, dd = _mesh_deflection(m, t, q, v, hidx, hval, nh, doff)
-    hb, kref = prm[m, P_HB], prm[m, P_KREF]
-    for j in range(MAX_PAIRS):
-        X[m, j], F[m, j], FF[m, j], HC[m, j], UV[m, j] = math.nan, 0.0, 0.0, math.nan, 0.0
-        wnew[m, j] = 0.0
-    if prm[m, P_KCONST] > 0.0:
-        F[m, 0] = _constant_mesh(d, dd, hb, prm[m, P_CM], prm[m, P_KCONST])
-        return
-    ph = s_.fm * t + prm[m, P_PHASE]
-    ph = ph - math.floor(ph)
-    width, x0, dx = prm[m, P_WIDTH], prm[m, P_X0], prm[m, P_DX]
-    for j in range(int(prm[m, P_NPAIR])):
-        s = (ph + j) * prm[m, P_PITCH]
-        if s > prm[m, P_LEN]:
+    for m in range(hidx.shape[0]):
+        if lub_only and prm[m, P_LUB] <= 0.0:
             continue
-        x = prm[m, P_XS] + s
-        k = _interp(s_.ktab, m, x, x0, dx, nx)
-        e = _interp(s_.rtab, m, x, x0, dx, nx)
-        fw = 0.0
-        f = 0.0
-        if prm[m, P_LUB] > 0.0:
-            f, spring, fw, hc = _lub_pair(s_, sqtab, m, x, k, e, d, dd, wstate[m, j])
-            wnew[m, j] = spring / width
-            if spring > 0.0:
-                HC[m, j] = hc
-        else:
-            cj = prm[m, P_CM] * k / kref
-            c = d - hb - e
-            if c > 0.0:
-                f = max(k * c + cj * dd, 0.0)
+        d, dd = _mesh_deflection(m, t, q, v, hidx, hval, nh, doff)
+        hb, kref = prm[m, P_HB], prm[m, P_KREF]
+        for j in range(MAX_PAIRS):
+            X[b, m, j] = math.nan
+            F[b, m, j] = 0.0
+            FF[b, m, j] = 0.0
+            HC[b, m, j] = math.nan
+            UV[b, m, j] = 0.0
+            wnew[m, j] = 0.0
+        if prm[m, P_KCONST] > 0.0:
+            F[b, m, 0] = _constant_mesh(d, dd, hb, prm[m, P_CM], prm[m, P_KCONST])
+            continue
+        ph = s_.fm * t + prm[m, P_PHASE]
+        ph = ph - math.floor(ph)
+        width, x0, dx = prm[m, P_WIDTH], prm[m, P_X0], prm[m, P_DX]
+        for j in range(int(prm[m, P_NPAIR])):
+            s = (ph + j) * prm[m, P_PITCH]
+            if s > prm[m, P_LEN]:
+                continue
+            x = prm[m, P_XS] + s
+            k = _interp(s_.ktab, m, x, x0, dx, nx)
+            e = _interp(s_.rtab, m, x, x0, dx, nx)
+            fw = 0.0
+            f = 0.0
+            if prm[m, P_LUB] > 0.0:
+                f, spring, fw, hc = _lub_pair(s_, sqtab, m, x, k, e, d, dd, wstate[m, j])
+                wnew[m, j] = spring / width
+                if spring > 0.0:
+                    HC[b, m, j] = hc
             else:
-                c = -d - hb - e
+                cj = prm[m, P_CM] * k / kref
+                c = d - hb - e
                 if c > 0.0:
-                    f = -max(k * c - cj * dd, 0.0)
-            wnew[m, j] = abs(f) / width
-        X[m, j], F[m, j] = x, f
-        if f != 0.0:
-            FF[m, j] = _interp(s_.mutab, m, x, x0, dx, nx) * abs(f) + fw * width
-        gv = 0.0
-        for p in range(nh):
-            gv += (s_.g0[m, p] + x * s_.g1[m, p]) * v[hidx[m, p]]
-        UV[m, j] = -gv
+                    f = max(k * c + cj * dd, 0.0)
+                else:
+                    c = -d - hb - e
+                    if c > 0.0:
+                        f = -max(k * c - cj * dd, 0.0)
+                wnew[m, j] = abs(f) / width
+            X[b, m, j] = x
+            F[b, m, j] = f
+            if f != 0.0:
+                FF[b, m, j] = _interp(s_.mutab, m, x, x0, dx, nx) * abs(f) + fw * width
+            gv = 0.0
+            for p in range(nh):
+                gv += (s_.g0[m, p] + x * s_.g1[m, p]) * v[hidx[m, p]]
+            UV[b, m, j] = -gv
 
 
 @nb.njit(cache=True, fastmath=_FAST)
 def _evaluate(T, Q, V, s_, sqtab, doff, X, F, FF, HC, UV):
-    """:func:`_mesh_pairs` of every mesh at every record; the previous step's loads from a first pass."""
+    """:func:`_pairs_at` at every record; the previous step's loads of the lubricated pairs from a first pass."""
     nm = s_.hidx.shape[0]
     w0 = np.zeros((nm, MAX_PAIRS))
     w1 = np.zeros((nm, MAX_PAIRS))
+    lub = False
+    for m in range(nm):
+        lub = lub or s_.prm[m, P_LUB] > 0.0
     for b in range(T.size):
-        for m in range(nm):
-            if s_.prm[m, P_LUB] > 0.0:  # a dry pair does not read the previous step's load
-                _mesh_pairs(T[b], Q[b], V[b], s_, m, w0, w1, sqtab, doff, X[b], F[b], FF[b], HC[b], UV[b])
-        for m in range(nm):
-            _mesh_pairs(T[b], Q[b], V[b], s_, m, w1, w0, sqtab, doff, X[b], F[b], FF[b], HC[b], UV[b])
-            for j in range(MAX_PAIRS):
-                w0[m, j] = 0.0
+        if lub:  # a dry pair does not read the previous step's load
+            _pairs_at(b, T[b], Q[b], V[b], s_, w0, w1, True, sqtab, doff, X, F, FF, HC, UV)
+        _pairs_at(b, T[b], Q[b], V[b], s_, w1, w0, False, sqtab, doff, X, F, FF, HC, UV)
+        w0[:] = 0.0
 
 
 def pair_states(arrays: KernelArrays, time, Q, V) -> PairStates:

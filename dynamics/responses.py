@@ -102,16 +102,17 @@ def mesh_tribology(gearbox, geometry: SetGeometry, model, arrays: KernelArrays, 
     ps = pair_states(arrays, time, Q, V)
     pairs = [line.pair for line in model.meshes]
     speeds = geometry.carrier_speeds(speed_rpm)
-    u_nom = np.zeros_like(ps.x)
-    for m, pair in enumerate(pairs):
-        on = np.isfinite(ps.x[:, m])
-        u_nom[:, m][on] = nominal_sliding_speed(geometry, pair, speed_rpm, ps.x[:, m][on])
-    vibration = (ps.friction * ps.vibration_sliding).sum(axis=2)
-    power = (ps.friction * u_nom).sum(axis=2) + vibration
-    film = ps.film
-    has_film = np.isfinite(film).any(axis=2)
-    min_film = np.full(power.shape, np.nan)
-    min_film[has_film] = np.nanmin(film[has_film], axis=1)
+    # u_s is linear in x: its value at x = 0 and its slope per mesh (a pair off the path has x NaN and no force)
+    at_zero = np.array([float(nominal_sliding_speed(geometry, p, speed_rpm, 0.0)) for p in pairs])
+    slope = np.array([float(nominal_sliding_speed(geometry, p, speed_rpm, 1.0)) for p in pairs]) - at_zero
+    # sums and minima over the few pair slots as slot-by-slot operations (a reduction over a short last axis is slow)
+    slots = range(ps.x.shape[2])
+    vibration = sum(ps.friction[..., j] * ps.vibration_sliding[..., j] for j in slots)
+    power = vibration + sum(ps.friction[..., j] * (at_zero + slope * np.nan_to_num(ps.x[..., j])) for j in slots)
+    film = np.full(power.shape, np.inf)
+    for j in slots:
+        film = np.fmin(film, ps.film[..., j])  # NaN (no film) is skipped
+    min_film = np.where(np.isfinite(film), film, np.nan)
     line_speed = [geometry.meshes[p].driver.base_radius * abs(speeds[f"{geometry.meshes[p].driver.name}_rel"])
                   for p in pairs]
     rough = {p: composite_roughness(gearbox, geometry, p) for p in set(pairs)}
