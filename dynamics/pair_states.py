@@ -4,12 +4,14 @@ The compiled right-hand side (:mod:`dynamics.integrate`) sums the pairs of a mes
 pair quantity. This module re-evaluates each pair at given states (t, q, v) with the kernel's own helpers
 (:func:`~dynamics.integrate._mesh_deflection`, the table reads, :func:`~dynamics.integrate._film_read`,
 :func:`~dynamics.integrate._pair_force`), in the order and arithmetic of the kernel's pair loop, without changing
-the kernel: a run's mesh forces stay bit for bit as they were. The pairs' loads of the previous step, which the
-run carries from step to step, are taken from a first pass at the same state (as
-:func:`dynamics.integrate.advance_kernel` starts a state): for the table read this changes nothing (the read solves
-the same equation from any start), for the Newton reference it moves the force within its stopping tolerance
-(1e-5 of the bracket), and a pair that has just entered contact is not seen as entering (its squeeze damping
-with ``squeeze_entering = False`` is then counted).
+the kernel: a run's mesh forces stay bit for bit as they were.
+
+The pairs' loads of the previous step, which the run carries from step to step and which start a lubricated
+pair's contact solve, are not recorded: each lubricated pair starts from its tooth's load without film,
+k max(c_drive, c_back, 0). For the table read this changes nothing (it solves the same equation from any
+start), for the Newton reference it moves the force within its stopping tolerance (1e-5 of the bracket), and a
+pair that has just entered contact is not seen as entering (with ``squeeze_entering = False`` its squeeze
+damping is then counted on that one step).
 
 The sliding speed of a pair is the tangential speed of the driver's flank over the driven one at the contact
 point, along t = z x e (the friction direction of the kernel): the nominal part ``u_s(x) = w_A x - w_B (x - L)``
@@ -73,7 +75,7 @@ class PairStates(NamedTuple):
     vibration_sliding: np.ndarray  #: the vibration's part of the sliding speed, -(g0 + x g1) . v [m/s]
 
 
-@nb.njit(cache=True, fastmath=_FAST)
+@nb.njit(cache=True, fastmath=_FAST, inline="always")  # inlined: the compiled arrays are not copied per pair
 def _lub_pair(s_, sqtab, m, x, k, e, d, dd, w):
     """Contact force, spring force, friction per width and film h_c of a lubricated pair (the kernel's branch)."""
     prm, wgrid, fexp = s_.prm, s_.wgrid, s_.fexp
@@ -96,15 +98,12 @@ def _lub_pair(s_, sqtab, m, x, k, e, d, dd, w):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _pairs_at(b, t, q, v, s_, wstate, wnew, lub_only, sqtab, doff, X, F, FF, HC, UV):
-    """The pairs of every mesh (``lub_only``: of the lubricated ones) at record b's state (t, q, v), as
-    :func:`dynamics.integrate._rhs`'s pair loop computes them (one call per record: the compiled arrays are
-    passed once)."""
+def _pairs_at(b, t, q, v, s_, sqtab, doff, X, F, FF, HC, UV):
+    """The pairs of every mesh at record b's state (t, q, v), as :func:`dynamics.integrate._rhs`'s pair loop
+    computes them (one call per record: the compiled arrays are passed once)."""
     prm, hidx, hval = s_.prm, s_.hidx, s_.hval
     nh, nx = hidx.shape[1], s_.ktab.shape[1]
     for m in range(hidx.shape[0]):
-        if lub_only and prm[m, P_LUB] <= 0.0:
-            continue
         d, dd = _mesh_deflection(m, t, q, v, hidx, hval, nh, doff)
         hb, kref = prm[m, P_HB], prm[m, P_KREF]
         for j in range(MAX_PAIRS):
@@ -113,7 +112,6 @@ def _pairs_at(b, t, q, v, s_, wstate, wnew, lub_only, sqtab, doff, X, F, FF, HC,
             FF[b, m, j] = 0.0
             HC[b, m, j] = math.nan
             UV[b, m, j] = 0.0
-            wnew[m, j] = 0.0
         if prm[m, P_KCONST] > 0.0:
             F[b, m, 0] = _constant_mesh(d, dd, hb, prm[m, P_CM], prm[m, P_KCONST])
             continue
@@ -130,8 +128,10 @@ def _pairs_at(b, t, q, v, s_, wstate, wnew, lub_only, sqtab, doff, X, F, FF, HC,
             fw = 0.0
             f = 0.0
             if prm[m, P_LUB] > 0.0:
-                f, spring, fw, hc = _lub_pair(s_, sqtab, m, x, k, e, d, dd, wstate[m, j])
-                wnew[m, j] = spring / width
+                # the previous step's load starts the contact solve: the tooth's own load without film, near the
+                # solution (the read's result does not depend on it; see the module docstring)
+                w = max(k * (d - hb - e), k * (-d - hb - e), 0.0) / width
+                f, spring, fw, hc = _lub_pair(s_, sqtab, m, x, k, e, d, dd, w)
                 if spring > 0.0:
                     HC[b, m, j] = hc
             else:
@@ -143,7 +143,6 @@ def _pairs_at(b, t, q, v, s_, wstate, wnew, lub_only, sqtab, doff, X, F, FF, HC,
                     c = -d - hb - e
                     if c > 0.0:
                         f = -max(k * c - cj * dd, 0.0)
-                wnew[m, j] = abs(f) / width
             X[b, m, j] = x
             F[b, m, j] = f
             if f != 0.0:
@@ -156,18 +155,9 @@ def _pairs_at(b, t, q, v, s_, wstate, wnew, lub_only, sqtab, doff, X, F, FF, HC,
 
 @nb.njit(cache=True, fastmath=_FAST)
 def _evaluate(T, Q, V, s_, sqtab, doff, X, F, FF, HC, UV):
-    """:func:`_pairs_at` at every record; the previous step's loads of the lubricated pairs from a first pass."""
-    nm = s_.hidx.shape[0]
-    w0 = np.zeros((nm, MAX_PAIRS))
-    w1 = np.zeros((nm, MAX_PAIRS))
-    lub = False
-    for m in range(nm):
-        lub = lub or s_.prm[m, P_LUB] > 0.0
+    """:func:`_pairs_at` at every record."""
     for b in range(T.size):
-        if lub:  # a dry pair does not read the previous step's load
-            _pairs_at(b, T[b], Q[b], V[b], s_, w0, w1, True, sqtab, doff, X, F, FF, HC, UV)
-        _pairs_at(b, T[b], Q[b], V[b], s_, w1, w0, False, sqtab, doff, X, F, FF, HC, UV)
-        w0[:] = 0.0
+        _pairs_at(b, T[b], Q[b], V[b], s_, sqtab, doff, X, F, FF, HC, UV)
 
 
 def pair_states(arrays: KernelArrays, time, Q, V) -> PairStates:
@@ -186,7 +176,7 @@ def pair_states(arrays: KernelArrays, time, Q, V) -> PairStates:
     -------
     PairStates
         Arrays (n, nm, MAX_PAIRS); the sum of ``force`` over the pairs of a mesh is the mesh force the kernel
-        computes at that state (bit for bit for a dry mesh; see the module docstring for the lubricated ones).
+        computes at that state (to rounding, 1e-12; see the module docstring for the lubricated ones).
     """
     T = np.ascontiguousarray(time, dtype=float)
     Q = np.ascontiguousarray(Q, dtype=float)

@@ -49,6 +49,25 @@ def test_pair_forces_sum_to_the_kernels_mesh_forces():
     assert np.all(np.isnan(ps.film))
 
 
+def test_lubricated_pair_forces_sum_to_the_kernels_mesh_forces():
+    # the table read solves each pair's contact equation from any start: the pairs re-evaluated without the
+    # run's previous-step loads give the kernel's lubricated mesh forces (to rounding)
+    gearbox = load_gearbox()
+    system = build_system(gearbox, 3000.0, 100.0, lubrication=TabulatedLubrication(ConstantTraction(),
+                                                                                   out_of_box="clip"))
+    geo = system.geometry
+    omega_c, f_mesh = geo.carrier_speeds(3000.0)["carrier"], geo.mesh_frequency(3000.0)
+    arrays, q0 = kernel_input(system, 100.0, omega_c, f_mesh, 0.01)
+    dt = 1.0 / (48 * f_mesh)
+    Q, V, _, F = run_kernel(arrays, q0, np.zeros(q0.size), dt, 200, 100, 1)
+    ps = pair_states(arrays, (100 + np.arange(Q.shape[0])) * dt, Q, V)
+    np.testing.assert_allclose(ps.force.sum(axis=2), F, rtol=1e-10, atol=1e-7)
+    on = ps.force != 0
+    assert np.all(np.isfinite(ps.film[on])) and np.all(ps.film[on] > 0)
+    # traction 0.1 w of the spring load: at most 0.1 of the pair's force plus its damping part
+    assert np.all(np.abs(ps.friction[on]) <= 0.1 * np.abs(ps.force[on]) * 1.5)
+
+
 def test_sliding_speed_vanishes_at_the_pitch_point_and_grows_linearly():
     geo = build_system(load_gearbox(), 3000.0, 100.0).geometry
     for pair, mg in geo.meshes.items():
