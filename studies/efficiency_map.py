@@ -26,15 +26,28 @@ import pandas as pd
 
 from doe.progress import steps
 from doe.sweep_runner import run_tasks
+from dynamics.gearbox import load_gearbox
 from dynamics.geometry import cached_geometry
 from dynamics.integrate import InstabilityError
 from dynamics.simulate import simulate
 
 __all__ = ["EfficiencyMap", "operating_grid", "efficiency_point", "efficiency_map", "plot_efficiency_map",
            "write_efficiency_map", "efficiency_map_markdown", "efficiency_map_report", "efficiency_map_section",
-           "EFFICIENCY_MAP_HEADING"]
+           "EFFICIENCY_MAP_HEADING", "EXAMPLE_GEARBOX", "shipped_counterpart"]
 
 EFFICIENCY_MAP_HEADING = "Efficiency map"
+EXAMPLE_GEARBOX = Path(__file__).resolve().parents[1] / "examples" / "simple_planetary.toml"
+"""The second shipped gearbox (beside the embedded default)."""
+
+
+def shipped_counterpart(gearbox):
+    """The other shipped gearbox when ``gearbox`` is one of the two (the embedded default and
+    :data:`EXAMPLE_GEARBOX`, by content hash), else None."""
+    shipped = [load_gearbox(), load_gearbox(EXAMPLE_GEARBOX)] if EXAMPLE_GEARBOX.is_file() else [load_gearbox()]
+    hashes = [g.content_hash() for g in shipped]
+    if len(shipped) < 2 or gearbox.content_hash() not in hashes:
+        return None
+    return shipped[1 - hashes.index(gearbox.content_hash())]
 
 
 @dataclass(frozen=True)
@@ -213,14 +226,23 @@ def efficiency_map_report(gearbox, lubrications: dict, *, n_speed: int = 4, n_to
             "files": [str(p) for p in files.values()]}
 
 
+def _range_lines(maps: dict) -> list[str]:
+    return [f"- {label}: gearbox efficiency {100 * m['efficiency_min']:.3f} to {100 * m['efficiency_max']:.3f} % "
+            f"over the operating ranges ({m['failed']} failed runs); tooth friction only" for label, m in maps.items()]
+
+
 def efficiency_map_section(out: Path, stage: dict | None) -> list[str]:
-    """The main job report's section: the range per label, the table page and the plot (empty without the stage)."""
-    if not stage or not (Path(out) / "efficiency_map" / "efficiency_map.md").exists():
+    """The main job report's section: the range per label, the table page and the plot, and the other shipped
+    gearbox's dry map where the stage made one (empty without the stage)."""
+    folder = Path(out) / "efficiency_map"
+    if not stage or not (folder / "efficiency_map.md").exists():
         return []
-    lines = ["", f"## {EFFICIENCY_MAP_HEADING}", ""]
-    for label, m in stage.get("maps", {}).items():
-        lines.append(f"- {label}: gearbox efficiency {100 * m['efficiency_min']:.3f} to "
-                     f"{100 * m['efficiency_max']:.3f} % over the operating ranges ({m['failed']} failed runs); "
-                     "tooth friction only")
-    return lines + ["- [table](efficiency_map/efficiency_map.md), [csv](efficiency_map/efficiency_map.csv)",
-                    "- ![efficiency map](efficiency_map/efficiency_map.png)"]
+    lines = ["", f"## {EFFICIENCY_MAP_HEADING}", "", *_range_lines(stage.get("maps", {})),
+             "- [table](efficiency_map/efficiency_map.md), [csv](efficiency_map/efficiency_map.csv)",
+             "- ![efficiency map](efficiency_map/efficiency_map.png)"]
+    other = stage.get("other")
+    if other and (folder / "other" / "efficiency_map.md").exists():
+        lines += ["", f"The other shipped gearbox, {other['gearbox']} (dry; its surrogates are not this job's):", "",
+                  *_range_lines(other["maps"]), "- [table](efficiency_map/other/efficiency_map.md)",
+                  "- ![efficiency map of the other shipped gearbox](efficiency_map/other/efficiency_map.png)"]
+    return lines

@@ -37,7 +37,7 @@ from dynamics.lubrication import OUT_OF_BOX_POLICIES, TabulatedLubrication
 from dynamics.modes import gearbox_modes
 from studies.cases import STUDIES, StudyCases, cases_from_operating, load_study_cases
 from studies.coupling_check import coupling_check, write_coupling_check
-from studies.efficiency_map import efficiency_map_report
+from studies.efficiency_map import efficiency_map_report, shipped_counterpart
 from studies.gearbox_map import gearbox_lubrication_map
 from studies.geometry_summary import format_geometry, geometry_summary
 from studies.html_report import write_html_report
@@ -180,7 +180,8 @@ def run_main_job(
     run_stage("views", {"models": t1["best_model_ids"], **ViewsSettings().to_dict()},
               lambda d: run_views(gb, d, out / "table1", predictors, workers=settings.workers))
     run_stage("load_sharing", {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)}, lambda d: _stage_load_sharing(gb, d))
-    run_stage("efficiency_map", {"models": t1["best_model_ids"], **EFFICIENCY_MAP_GRID},
+    run_stage("efficiency_map", {"models": t1["best_model_ids"], **EFFICIENCY_MAP_GRID,
+                                 "other": EFFICIENCY_MAP_OTHER_GRID},
               lambda d: _stage_efficiency_map(gb, d, predictors, settings))
     stages["models"] = {"ids": t1["best_model_ids"], "foreign": foreign}
     report = out / "report.md"
@@ -263,16 +264,25 @@ def _stage_load_sharing(gb, d: Path) -> dict:
 
 EFFICIENCY_MAP_GRID = {"n_speed": 4, "n_torque": 4, "cycles": 10, "transient_cycles": 20}
 """The efficiency-map stage's grid over the operating ranges and its mesh periods recorded and discarded per run."""
+EFFICIENCY_MAP_OTHER_GRID = {"n_speed": 3, "n_torque": 3, "cycles": 10, "transient_cycles": 20}
+"""The grid of the other shipped gearbox's dry map (made when the job's gearbox is one of the two shipped ones)."""
 
 
 def _stage_efficiency_map(gb, d: Path, predictors: dict, settings: MainJobSettings) -> dict:
-    """Gearbox efficiency over the speed and torque ranges, dry and with the job's film surrogates
-    (:func:`studies.efficiency_map.efficiency_map_report`)."""
+    """Gearbox efficiency over the speed and torque ranges, dry and with the job's film surrogates, and the other
+    shipped gearbox's dry map (:func:`studies.efficiency_map.efficiency_map_report`)."""
     lubrication = TabulatedLubrication(predictors, name="best surrogate per pair", out_of_box=settings.out_of_box)
     report = efficiency_map_report(gb, {"dry": None, "tehl": lubrication}, **EFFICIENCY_MAP_GRID,
                                    workers=settings.workers, out_dir=d, show_progress=True)
-    return {"files": report["files"], "maps": report["maps"], "speeds_rpm": report["speeds_rpm"],
-            "torques_nm": report["torques_nm"]}
+    payload = {"files": report["files"], "maps": report["maps"], "speeds_rpm": report["speeds_rpm"],
+               "torques_nm": report["torques_nm"]}
+    other = shipped_counterpart(gb)
+    if other is not None:
+        extra = efficiency_map_report(other, {"dry": None}, **EFFICIENCY_MAP_OTHER_GRID, workers=settings.workers,
+                                      out_dir=d / "other", show_progress=True)
+        payload["other"] = {"gearbox": extra["gearbox"], "maps": extra["maps"]}
+        payload["files"] += extra["files"]
+    return payload
 
 
 def _stage_lubrication_map(gb, d: Path) -> dict:

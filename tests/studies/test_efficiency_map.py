@@ -11,10 +11,12 @@ from dynamics.lubrication import TabulatedLubrication
 from dynamics.power_loss import mesh_loss_factor
 from studies import main_job
 from studies.efficiency_map import (
+    EXAMPLE_GEARBOX,
     efficiency_map,
     efficiency_map_report,
     efficiency_map_section,
     operating_grid,
+    shipped_counterpart,
 )
 from studies.report import main_job_report
 from tehl_solver.variables import INPUTS
@@ -90,14 +92,25 @@ def test_report_writes_table_plot_and_section(small_gearbox, tmp_path):
     assert not math.isnan(report["efficiency"]["dry"][0][0])
 
 
-def test_the_main_job_stage_and_its_report_rows(small_gearbox, tmp_path, monkeypatch):
-    monkeypatch.setattr(main_job, "EFFICIENCY_MAP_GRID", {"n_speed": 2, "n_torque": 2, "cycles": 3,
-                                                          "transient_cycles": 10})
-    settings = main_job.MainJobSettings(workers=1)
+def test_the_shipped_counterpart(small_gearbox):
+    default, example = load_gearbox(), load_gearbox(EXAMPLE_GEARBOX)
+    assert shipped_counterpart(default).content_hash() == example.content_hash()
+    assert shipped_counterpart(example).content_hash() == default.content_hash()
+    assert shipped_counterpart(small_gearbox) is None  # a changed gearbox is not a shipped one
+
+
+def test_the_main_job_stage_and_its_report_rows(tmp_path, monkeypatch):
+    tiny = {"n_speed": 2, "n_torque": 2, "cycles": 3, "transient_cycles": 10}
+    monkeypatch.setattr(main_job, "EFFICIENCY_MAP_GRID", tiny)
+    monkeypatch.setattr(main_job, "EFFICIENCY_MAP_OTHER_GRID", tiny)
+    gearbox = load_gearbox()
     d = tmp_path / "efficiency_map"
-    stage = main_job._stage_efficiency_map(small_gearbox, d, Traction(), settings)
+    stage = main_job._stage_efficiency_map(gearbox, d, Traction(), main_job.MainJobSettings(workers=1))
     assert set(stage["maps"]) == {"dry", "tehl"} and (d / "efficiency_map.png").exists()
-    text = main_job_report(small_gearbox, tmp_path, {"efficiency_map": {**stage, "reused": False}}, 1.0)
+    assert stage["other"]["gearbox"] == load_gearbox(EXAMPLE_GEARBOX).name
+    assert (d / "other" / "efficiency_map.png").exists()
+    text = main_job_report(gearbox, tmp_path, {"efficiency_map": {**stage, "reused": False}}, 1.0)
     m = stage["maps"]["tehl"]
     assert f"tehl {100 * m['efficiency_min']:.2f} to {100 * m['efficiency_max']:.2f} %" in text
     assert "## Efficiency map" in text and "(#efficiency-map)" in text
+    assert "efficiency_map/other/efficiency_map.png" in text
