@@ -58,7 +58,9 @@ class EfficiencyMap:
     gearbox_hash: str
     speeds_rpm: np.ndarray  #: (n_speed,) [rpm]
     torques_nm: np.ndarray  #: (n_torque,) [N m]
-    frame: pd.DataFrame  #: label, speed_rpm, torque_nm, efficiency, power_loss_w, input_power_w, per pair type loss
+    #: label, speed_rpm, torque_nm, efficiency, power_loss_w, input_power_w, the pair types' losses and efficiencies,
+    #: min_lambda, out_of_box (largest share of a mesh's pair-steps outside the surrogates' w box), failed
+    frame: pd.DataFrame
     settings: dict = field(default_factory=dict)
 
     @property
@@ -98,7 +100,16 @@ def efficiency_point(task: dict) -> dict:
     return {**row, "efficiency": r["gearbox.efficiency"], "power_loss_w": r["gearbox.power_loss_w"],
             "input_power_w": res.tribology["input_power_w"], "min_lambda": r["gearbox.min_lambda"],
             **{f"{p}.power_loss_w": r[f"{p}.power_loss_w"] for p in pairs},
-            **{f"{p}.efficiency": r[f"{p}.efficiency"] for p in pairs}, "wall_time_s": res.wall_time, "failed": ""}
+            **{f"{p}.efficiency": r[f"{p}.efficiency"] for p in pairs}, **_out_of_box(res.out_of_box),
+            "wall_time_s": res.wall_time, "failed": ""}
+
+
+def _out_of_box(report: dict | None) -> dict:
+    """A lubricated run's largest share of a mesh's pair-steps whose load lay outside the surrogates' w box, and the
+    share of positions with R, srr or u_e outside it (0 for a dry run)."""
+    worst = (report or {}).get("worst", {})
+    return {"out_of_box": float(worst.get("out_of_box", 0.0)),
+            "kinematic_out_of_box": float(worst.get("kinematic_fraction", 0.0))}
 
 
 def efficiency_map(gearbox, lubrications: dict, *, n_speed: int = 4, n_torque: int = 4, cycles: int = 10,
@@ -179,8 +190,10 @@ def efficiency_map_markdown(emap: EfficiencyMap) -> str:
     for label in emap.labels:
         eta = 100.0 * emap.grid(label)
         loss = emap.grid(label, "power_loss_w")
+        box = np.nanmax(emap.grid(label, "out_of_box"))
         lines += [f"## {label}", "", f"Efficiency {np.nanmin(eta):.3f} to {np.nanmax(eta):.3f} %; tooth-friction "
-                  f"loss {np.nanmin(loss):.1f} to {np.nanmax(loss):.1f} W.", "",
+                  f"loss {np.nanmin(loss):.1f} to {np.nanmax(loss):.1f} W; at most {box:.1%} of a mesh's pair-steps "
+                  "outside the surrogates' load box.", "",
                   "| speed [rpm] \\ torque [N m] | " + " | ".join(f"{t:g}" for t in emap.torques_nm) + " |",
                   "|---|" + "---|" * emap.torques_nm.size]
         lines += [f"| {n:g} | " + " | ".join("failed" if math.isnan(e) else f"{e:.3f}" for e in row) + " |"
@@ -208,6 +221,7 @@ def _summary(emap: EfficiencyMap) -> dict:
         eta = emap.grid(label)
         out[label] = {"efficiency_min": float(np.nanmin(eta)), "efficiency_max": float(np.nanmax(eta)),
                       "power_loss_w_max": float(np.nanmax(emap.grid(label, "power_loss_w"))),
+                      "out_of_box_max": float(np.nanmax(emap.grid(label, "out_of_box"))),
                       "failed": int(np.isnan(eta).sum())}
     return out
 
@@ -227,8 +241,13 @@ def efficiency_map_report(gearbox, lubrications: dict, *, n_speed: int = 4, n_to
 
 
 def _range_lines(maps: dict) -> list[str]:
+    def box(m):
+        share = m.get("out_of_box_max", 0.0)
+        return f"; at most {share:.1%} of a mesh's pair-steps outside the surrogates' load box" if share > 0 else ""
+
     return [f"- {label}: gearbox efficiency {100 * m['efficiency_min']:.3f} to {100 * m['efficiency_max']:.3f} % "
-            f"over the operating ranges ({m['failed']} failed runs); tooth friction only" for label, m in maps.items()]
+            f"over the operating ranges ({m['failed']} failed runs); tooth friction only{box(m)}"
+            for label, m in maps.items()]
 
 
 def efficiency_map_section(out: Path, stage: dict | None) -> list[str]:
