@@ -94,9 +94,9 @@ def mesh_tribology(gearbox, geometry: SetGeometry, model, arrays: KernelArrays, 
     -------
     dict
         ``power_loss_w`` (n, nm): sum over the pairs of friction force times sliding speed (nominal and
-        vibration part) [W]; ``power_loss_vibration_w`` (n, nm): its vibration part, friction force times
-        -(g0 + x g1) . v [W]; ``min_film_m`` (n, nm): the thinnest h_c of the pairs in contact [m] (NaN: dry or
-        none in contact); ``line_speed_m_s`` (nm,): base-circle speed r_b,A |w_A - w_c| [m/s];
+        vibration part) [W]; ``power_loss_vibration_w`` (nm,): the vibration part's mean over whole mesh cycles,
+        friction force times -(g0 + x g1) . v [W]; ``min_film_m`` (nm,): the thinnest h_c of the pairs in contact
+        over the records [m] (NaN: a dry mesh); ``line_speed_m_s`` (nm,): base-circle speed r_b,A |w_A - w_c| [m/s];
         ``composite_roughness_m`` (nm,) [m]; ``input_power_w``: T_sun w_sun [W]; ``roughness_rule``.
     """
     ps = pair_states(arrays, time, Q, V)
@@ -109,14 +109,16 @@ def mesh_tribology(gearbox, geometry: SetGeometry, model, arrays: KernelArrays, 
     slots = range(ps.x.shape[2])
     vibration = sum(ps.friction[..., j] * ps.vibration_sliding[..., j] for j in slots)
     power = vibration + sum(ps.friction[..., j] * (at_zero + slope * np.nan_to_num(ps.x[..., j])) for j in slots)
-    film = np.full(power.shape, np.inf)
+    film = np.full(power.shape[1], np.inf)
     for j in slots:
-        film = np.fmin(film, ps.film[..., j])  # NaN (no film) is skipped
+        film = np.fmin(film, np.fmin.reduce(ps.film[..., j], axis=0))  # NaN (no film) is skipped
     min_film = np.where(np.isfinite(film), film, np.nan)
+    step = float(time[1] - time[0]) if len(time) > 1 else 1.0 / arrays.fm
     line_speed = [geometry.meshes[p].driver.base_radius * abs(speeds[f"{geometry.meshes[p].driver.name}_rel"])
                   for p in pairs]
     rough = {p: composite_roughness(gearbox, geometry, p) for p in set(pairs)}
-    return {"power_loss_w": power, "power_loss_vibration_w": vibration, "min_film_m": min_film,
+    return {"power_loss_w": power, "power_loss_vibration_w": cycle_mean(vibration, step, arrays.fm),
+            "min_film_m": min_film,
             "line_speed_m_s": np.array(line_speed), "composite_roughness_m": np.array([rough[p] for p in pairs]),
             "input_power_w": float(torque_nm) * speeds["sun"], "roughness_rule": ROUGHNESS_RULE}
 
@@ -141,13 +143,8 @@ def _mesh_rows(result: SimulationResult) -> dict[str, np.ndarray]:
     dt = float(result.time[1] - result.time[0]) if result.time.size > 1 else result.time_step
     loss = cycle_mean(tri["power_loss_w"], dt, result.mesh_frequency)
     mesh_power = np.abs(cycle_mean(f, dt, result.mesh_frequency)) * tri["line_speed_m_s"]
-    film = tri["min_film_m"]
     with np.errstate(invalid="ignore", divide="ignore"):
-        if np.isfinite(film).any():
-            lam = np.array([np.nanmin(film[:, m]) if np.isfinite(film[:, m]).any() else np.nan
-                            for m in range(f.shape[1])]) / tri["composite_roughness_m"]
-        else:
-            lam = np.full(f.shape[1], np.nan)
+        lam = tri["min_film_m"] / tri["composite_roughness_m"]  # NaN on a dry mesh
         eff = 1.0 - loss / mesh_power
     return {"rms_n": np.sqrt(np.mean(f**2, axis=0)), "peak_to_peak_n": np.ptp(f, axis=0),
             "dynamic_factor": result.dynamic_factor(), "contact_loss_share": np.mean(f <= 0.0, axis=0),

@@ -87,7 +87,7 @@ def test_the_runners_loss_at_low_speed_is_its_quasi_static_path_integral(low_spe
     tri, dt = run.tribology, run.time[1] - run.time[0]
     assert qs["mesh_names"] == run.mesh_names
     loss = np.array([run.responses[f"{name}.power_loss_w"] for name in run.mesh_names])
-    vibration = cycle_mean(tri["power_loss_vibration_w"], dt, run.mesh_frequency)
+    vibration = tri["power_loss_vibration_w"]
     # the friction force times the nominal sliding speed, against the same pair loads solved quasi-statically
     # (stiffness sharing in the whole set, friction moments fed back, the run's own friction table)
     np.testing.assert_allclose(loss - vibration, qs["loss_w"], rtol=1e-3)
