@@ -6,8 +6,9 @@ Every grid point is a run of :func:`dynamics.simulate.simulate` at a sun speed a
 (:func:`dynamics.responses.system_responses`) give the gearbox efficiency 1 - P_V / (T_sun w_sun) and the mesh
 losses P_V (tooth friction: friction force times sliding speed, averaged over whole mesh cycles). Each run records
 a whole number of mesh periods after a start-up of a whole number of them (the speed control's integral state
-starts at the quasi-static friction loss, so a few tens of periods settle it: at 500 and 4000 rpm on the default
-gearbox, 20 + 10 periods give the efficiency of 100 + 40 periods within 5e-5).
+starts at the quasi-static friction loss, so a few tens of periods settle it: on the default gearbox, 20 + 10
+periods give the efficiency of 100 + 40 periods within 5e-5, dry at 500 and 4000 rpm and lubricated with a main
+job's surrogates at 500, 2000 and 4000 rpm).
 
 The loss is the tooth friction only: no churning, windage, bearing or seal losses (docs/power_loss.md). With the
 dry law's constant boundary coefficient the efficiency hardly changes over the map (Ohlendorf's P_V = mu H_V P is
