@@ -151,8 +151,9 @@ def test_lubricated_loss_and_lambda_with_a_constant_traction_coefficient(dry_run
                    lubrication=TabulatedLubrication(ConstantTraction(), out_of_box="clip"))
     r, dry = run.responses, dry_run.responses
     for pair in ("sun-planet", "planet-planet", "planet-ring", "gearbox"):
-        # traction 0.1 w is the dry run's boundary friction mu = 0.1; the film's compliance in series with the
-        # teeth moves the load sharing a little (measured: +1.2 to +1.4 per cent)
+        # traction 0.1 w is the dry run's boundary friction mu = 0.1; the film (its thickness, which varies along
+        # the path, takes up part of each pair's gap, and its compliance is in series with the teeth) moves the
+        # load sharing a little (measured: +1.2 to +1.4 per cent)
         assert r[f"{pair}.power_loss_w"] == pytest.approx(dry[f"{pair}.power_loss_w"], rel=0.03), pair
     geo = build_system(gearbox, 3000.0, 100.0).geometry
     speeds = geo.carrier_speeds(3000.0)
