@@ -19,13 +19,16 @@ and with P = F v_b and p_b = 2 pi r_b1 / z_1: P_V / (mu P) = (|w_1 - w_2'| / w_1
 
 Internal mesh (pinion 1 = planet, wheel 2 = ring): both turn the same way, |w_1 - w_2'| / w_1 = 1 - z_1 / |z_2|. The
 same formula holds with the sign convention **z_2 = -|z_2| and u = z_2 / z_1 < 0**: (u + 1) / u = 1 - 1 / |u|
-(Niemann and Winter [2] write the internal mesh with negative z_2 and u throughout). For a planetary, P and the
-angular speeds are those in the carrier frame.
+(the convention of DIN 3960, in which an internal gear's number of teeth, and so u, is negative, and which
+Niemann and Winter [2] follow). For a planetary, P and the angular speeds are those in the carrier frame. Where
+an addendum contact ratio exceeds 1 the pitch point lies in a double-contact zone and the bracket overstates the
+idealisation's own integral (:func:`idealised_loss_factor`).
 
 References
 ----------
 .. [1] Ohlendorf, H., Verlustleistung und Erwaermung von Stirnraedern, Dissertation, TU Muenchen, 1958.
-.. [2] Niemann, G., Winter, H., Maschinenelemente Band II, 2nd ed., Springer, 1989, section 21 (Verlustleistung).
+.. [2] Niemann, G., Winter, H., Maschinenelemente Band II, 2nd ed., Springer, 1989, the chapter on the losses of gears
+   (Verlustleistung).
 .. [3] ISO/TR 14179-2:2001, Gears - Thermal capacity - Part 2: Thermal load-carrying capacity.
 """
 
