@@ -17,7 +17,7 @@ thinnest film; :func:`system_responses` reduces a result to flat keys ``<scope>.
 
 Composite roughness: sigma = sqrt(Rq_A^2 + Rq_B^2) with Rq = sqrt(pi / 2) Ra = 1.2533 Ra, the ratio of a
 Gaussian height distribution, as in the specific film thickness Lambda = h / sqrt(Rq_A^2 + Rq_B^2) of Hamrock,
-Schmid and Jacobson [1] (Eq. 8.3 and section 8.4). ISO 6336-22 [2] writes its lambda_GF with Ra = (Ra_A + Ra_B) / 2
+Schmid and Jacobson [1] (the film parameter). ISO 6336-22 [2] writes its lambda_GF with Ra = (Ra_A + Ra_B) / 2
 instead; for equal flanks the two differ by the factor sqrt(2) 1.2533 = 1.7725 (Lambda = lambda_GF / 1.7725). The
 film h_c is the central film of the film tables at the pair's load.
 
