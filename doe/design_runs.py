@@ -3,8 +3,8 @@
 The oracle of the design level (docs/design.md): a design point ``x`` of a :class:`doe.design_space.DesignSpace`
 is the base gearbox with the gearbox variables' values (:meth:`~doe.design_space.DesignSpace.gearbox_at`, validated
 like a file), run by :func:`dynamics.simulate.simulate` at each scenario's sun speed and torque; the responses of
-each run are the flat ``<scope>.<quantity>`` numbers of :func:`run_responses`, stored per scenario as
-``<response>@<label>`` columns, and the objective and constraints of the design file are reduced from them
+each run are the flat ``<scope>.<quantity>`` numbers of :func:`dynamics.responses.system_responses`, stored per
+scenario as ``<response>@<label>`` columns, and the objective and constraints of the design file are reduced from them
 (:func:`doe.design_space.objective_and_constraints`).
 
 :func:`evaluate_design` runs the points on the DOE's task runner (:func:`doe.sweep_runner.run_tasks`: in this
@@ -40,6 +40,7 @@ from doe.files import read_parquet, write_atomic
 from doe.sweep_runner import run_tasks
 from dynamics.integrate import InstabilityError
 from dynamics.kinematics import pairs_of
+from dynamics.responses import QUANTITIES, system_responses
 from dynamics.simulate import simulate
 from tehl_solver.provenance import canonical_json
 
@@ -52,31 +53,10 @@ BATCH_PER_WORKER = 2
 _MEASURED = ("wall_time",)
 
 
-def run_responses(result, gearbox) -> dict[str, float]:
-    """The flat responses of one dynamic run: ``<scope>.<quantity>`` [SI].
-
-    Per mesh (``sun-planet/1``, ...): ``rms_n`` and ``peak_to_peak_n`` of the mesh force [N], ``dynamic_factor``
-    (largest |dynamic| over static mesh force) [-] and ``contact_loss_share`` (share of the recorded samples with
-    the mesh force <= 0) [-]; per pair type the worst (max) over its sets; ``gearbox`` the worst over all meshes.
-    """
-    force = np.asarray(result.mesh_force, dtype=float)
-    kv = np.asarray(result.dynamic_factor(), dtype=float)
-    per_mesh = {
-        "rms_n": np.sqrt(np.mean(force**2, axis=0)),
-        "peak_to_peak_n": np.ptp(force, axis=0),
-        "dynamic_factor": kv,
-        "contact_loss_share": np.mean(force <= 0.0, axis=0),
-    }
-    names = list(result.mesh_names)
-    out: dict[str, float] = {}
-    for quantity, values in per_mesh.items():
-        for name, value in zip(names, values, strict=True):
-            out[f"{name}.{quantity}"] = float(value)
-        for pair in pairs_of(gearbox):
-            cols = [i for i, name in enumerate(names) if name.startswith(pair + "/")]
-            out[f"{pair}.{quantity}"] = float(np.max(values[cols]))
-        out[f"gearbox.{quantity}"] = float(np.max(values))
-    return out
+def run_responses(result) -> dict[str, float]:
+    """The flat responses of one dynamic run, ``<scope>.<quantity>`` [SI]: those the run recorded
+    (:func:`dynamics.responses.system_responses`, ``result.responses``), computed here if it holds none."""
+    return dict(result.responses) if result.responses is not None else system_responses(result)
 
 
 def design_point(task: Mapping) -> dict:
@@ -101,7 +81,7 @@ def design_point(task: Mapping) -> dict:
         if gearbox is not None:
             try:
                 result = simulate(gearbox, speed, torque, duration=space.duration, lubrication=task["lubrication"])
-                responses = run_responses(result, gearbox)
+                responses = run_responses(result)
             except (InstabilityError, ValueError) as exc:
                 reasons.append(f"{scenario.label}: {type(exc).__name__}: {exc}"[:500])
         for name in response_columns(space):
@@ -119,8 +99,7 @@ def response_columns(space: DesignSpace) -> tuple[str, ...]:
     pairs = pairs_of(space.gearbox)
     n_sets = int(space.gearbox.raw["layout"]["n_sets"])
     scopes = [f"{p}/{k}" for p in pairs for k in range(1, n_sets + 1)] + list(pairs) + ["gearbox"]
-    quantities = ("rms_n", "peak_to_peak_n", "dynamic_factor", "contact_loss_share")
-    return tuple(f"{s}.{q}" for q in quantities for s in scopes)
+    return tuple(f"{s}.{q}" for q in QUANTITIES for s in scopes)
 
 
 def design_columns(space: DesignSpace) -> list[str]:

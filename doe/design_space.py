@@ -38,6 +38,7 @@ from dynamics.description import build_gearbox
 from dynamics.gearbox import Gearbox, load_gearbox, with_values
 from dynamics.geometry import cached_geometry
 from dynamics.kinematics import pairs_of
+from dynamics.responses import QUANTITIES as RESPONSE_QUANTITIES
 from dynamics.schema import FIELDS, GearboxError
 from tehl_solver.provenance import content_hash
 
@@ -50,11 +51,10 @@ class DesignError(ValueError):
     """A design file that is malformed or asks for something the runs cannot do."""
 
 
-QUANTITIES = ("rms_n", "peak_to_peak_n", "dynamic_factor", "contact_loss_share", "min_lambda", "power_loss_w",
-              "efficiency")
-"""The quantities of a response (``dynamics.responses``): RMS and peak-to-peak of the mesh force [N], dynamic
-factor [-], share of time with contact loss [-], smallest film over composite roughness [-] (NaN dry), mesh power
-loss [W], efficiency [-]."""
+QUANTITIES = RESPONSE_QUANTITIES
+"""The quantities of a response (:data:`dynamics.responses.QUANTITIES`): RMS and peak-to-peak of the mesh force
+[N], dynamic factor [-], share of time with contact loss [-], smallest film over composite roughness [-] (NaN dry),
+mesh power loss [W], efficiency [-]."""
 OPERATING_KEYS = {"operating.speed_rpm": "rpm", "operating.torque_nm": "N m"}
 """The operating variables and their units; their bounds must lie in ``[operating]``'s ranges."""
 TEHL_FIXED_KEYS = ("lubricant", "oil_inlet_temperature", "material.name", "material.youngs_modulus",
