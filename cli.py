@@ -714,5 +714,88 @@ def response_command(torque_nm: Torque, speed_from: Annotated[float, _opt("--fro
     emit({k: val for k, val in report.items() if k != "rows"} if as_json else report, as_json, text.response_text)
 
 
+# ------------------------------------------------------- the design level: the gear system (docs/design.md)
+design_app = typer.Typer(help="Design of the gear system over a design file (TOML, docs/design.md): sample, fit.",
+                         no_args_is_help=True)
+app.add_typer(design_app, name="design")
+DesignFile = Annotated[Path, typer.Argument(help="Design file (TOML, docs/design.md).", show_default=False)]
+DesignSeed = Annotated[int, _opt("--seed", "Seed of the Latin hypercube (the test design of `design fit` takes "
+                                           "seed + 1).")]
+DesignResume = Annotated[bool, _opt("--resume", "Continue an interrupted run from its checkpoint.")]
+DesignN0 = Annotated[int, _opt("--n0", "With --adaptive: points of the starting Latin hypercube.")]
+DesignBatch = Annotated[int, _opt("--batch", "With --adaptive: points per round.")]
+DesignFamilies = Annotated[list[str] | None, _opt("--family", "Surrogate family (rsm:<basis>, gp, mlp); repeat; "
+                                                              "default rsm:quadratic, gp, mlp.")]
+
+
+@command("sample", design_app)
+def design_sample(design: DesignFile, out: Annotated[Path, Out("Design dataset (Parquet) to write.")],
+                  n: Annotated[int | None, _opt("--n", "Latin hypercube points (or --adaptive).")] = None,
+                  seed: DesignSeed = 0, adaptive: Adaptive = False, target_r2: TargetR2 = 0.99, budget: Budget = 60,
+                  n0: DesignN0 = 20, batch: DesignBatch = 8, workers: Workers = None, scheduler: Scheduler = None,
+                  resume: DesignResume = False, allow_foreign: AllowForeign = False, as_json: Json = False) -> None:
+    """True dynamic runs over a design file's variables (Latin hypercube or adaptive), checkpointed -> Parquet."""
+    from studies.design_adaptive import adaptive_design
+    from studies.design_study import sample_design
+    from surrogates.adaptive import AdaptiveSettings
+
+    if (n is None) == (not adaptive):
+        raise ValueError("give --n (a Latin hypercube) or --adaptive (an adaptive design), one of the two")
+    v.input_file("DESIGN", design), v.seed("--seed", seed), v.workers("--workers", workers)
+    v.scheduler("--scheduler", scheduler)
+    path = outputs().file("--out", out, cleanup=False)
+    if adaptive:
+        settings = AdaptiveSettings(target_r2=target_r2, budget=budget, n0=n0, batch=batch, n_candidates=2048)
+        report = adaptive_design(design, path, settings=settings, seed=seed, workers=workers, scheduler=scheduler,
+                                 resume=resume, allow_foreign=allow_foreign)
+        report.update(_design_summary(path))
+    else:
+        report = sample_design(design, v.points("--n", n), seed, path, workers=workers, scheduler=scheduler,
+                               resume=resume, allow_foreign=allow_foreign)
+    emit(report, as_json, text.design_sample_text)
+
+
+def _design_summary(path: Path) -> dict:
+    """The sample report's counts of a design dataset (for the adaptive design)."""
+    from doe.design_runs import load_design_dataset
+
+    frame, meta = load_design_dataset(path)
+    ok = frame[frame["status"] == "ok"]
+    return {"design": meta["design"]["name"], "n_ok": int(len(ok)), "n_failed": int(len(frame) - len(ok)),
+            "scenarios": [c.split("@", 1)[1] for c in frame.columns if c.startswith("wall_time@")],
+            "median_point_wall_time_s": float(frame["wall_time"].median()), "objective": meta["design"]["objective"],
+            "objective_range": [float(ok["objective"].min()), float(ok["objective"].max())] if len(ok) else None}
+
+
+@command("fit", design_app)
+def design_fit_command(design: DesignFile,
+                       data: Annotated[Path | None, _opt("--data", "Training design dataset (`design sample`); "
+                                                                   "with --test.")] = None,
+                       test: Annotated[Path | None, _opt("--test", "Independent test design dataset (another "
+                                                                   "seed).")] = None,
+                       out: Annotated[Path | None, Out("Folder: sampled designs (without --data), fit.json, the "
+                                                       "registry.")] = None,
+                       n_train: NTrain = 40, n_test: NTest = 20, seed: DesignSeed = 0,
+                       families: DesignFamilies = None, registry: Annotated[Path | None, _opt(
+                           "--registry", "Parquet model registry (default: OUT/design-registry.parquet).")] = None,
+                       n_base: Annotated[int, _opt("--n-base", "Sobol' base sample (a power of 2).")] = 1024,
+                       workers: Workers = None, scheduler: Scheduler = None, as_json: Json = False) -> None:
+    """System surrogates of a design's responses: hold-out R2 / RMSE per response, registry, Sobol' indices."""
+    from studies.design_study import DEFAULT_DESIGN_FAMILIES, design_fit
+    from surrogates.registry import check_registry
+
+    v.input_file("DESIGN", design), v.seed("--seed", seed), v.workers("--workers", workers)
+    v.scheduler("--scheduler", scheduler), v.points("--n-train", n_train), v.points("--n-test", n_test)
+    for option, path in (("--data", data), ("--test", test)):
+        if path is not None:
+            v.input_file(option, path)
+    if registry is not None:
+        v.registry_file("--registry", registry), check_registry(registry)
+    report = design_fit(design, data=data, test=test, out=outputs().folder("--out", out), n_train=n_train,
+                        n_test=n_test, seed=seed, workers=workers, scheduler=scheduler,
+                        families=tuple(families or DEFAULT_DESIGN_FAMILIES), registry=registry, n_base=n_base)
+    emit(report, as_json, text.design_fit_text)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(app())

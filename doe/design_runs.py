@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -166,7 +167,7 @@ def evaluate_design(space: DesignSpace, X, *, lubrication=None, workers: int | N
     try:
         todo = [{"index": i, "x": X[i - first_index].tolist(), "space": space, "lubrication": law}
                 for i in indices if i not in store.rows]
-        size = max(1, BATCH_PER_WORKER * (workers or 1)) if scheduler is None else max(1, len(todo))
+        size = max(1, BATCH_PER_WORKER * (workers or os.cpu_count() or 1)) if scheduler is None else max(1, len(todo))
         for start in range(0, len(todo), size):
             batch = todo[start:start + size]
             for row in run_tasks(design_point, batch, workers=None if scheduler else workers, scheduler=scheduler):

@@ -14,7 +14,7 @@ __all__ = [
     "campbell_text", "compare_text", "evaluate_text", "film_path_text", "fit_text", "kinematics_text", "modes_text",
     "load_sharing_text", "os_error_text", "predict_text", "response_text",
     "sample_text", "score_lines", "sensitivity_text", "simulate_text", "solve_text",
-    "squeeze_text", "study_text", "table1_text", "sweep_text",
+    "squeeze_text", "study_text", "table1_text", "sweep_text", "design_sample_text", "design_fit_text",
 ]
 
 _KIN_UNITS = {"R": (1e3, "mm"), "u_e": (1.0, "m/s"), "srr": (1.0, "-"), "w": (1e-3, "kN/m")}
@@ -239,3 +239,37 @@ def os_error_text(exc: OSError) -> str:
     if exc.filename2 is not None:
         where += f" -> {exc.filename2!s}"
     return f"file system error{where}: {exc.strerror or exc} ({code}){notes}"
+
+
+# --------------------------------------------------------------------------- the design level (docs/design.md)
+def design_sample_text(report: dict) -> str:
+    """``design sample``: points run, failures, the objective's range, where the dataset went."""
+    lines = [f"design {report['design']!r}: {report['n_points']} points x {len(report['scenarios'])} scenarios "
+             f"({', '.join(report['scenarios'])}), {report['n_ok']} ok, {report['n_failed']} failed; "
+             f"{report['wall_time_s']:.1f} s wall, median {report['median_point_wall_time_s']:.2f} s per point"]
+    if report.get("stopped"):
+        lines.append(f"adaptive: {report['rounds']} rounds, stopped at the {report['stopped']}")
+    if report.get("objective") and report.get("objective_range"):
+        low, high = report["objective_range"]
+        lines.append(f"objective {report['objective']['over_scenarios']}({report['objective']['response']}): "
+                     f"{low:.6g} to {high:.6g}")
+    lines.append(f"wrote {report['out']} (content hash {report['content_hash'][:16]})")
+    return "\n".join(lines)
+
+
+def design_fit_text(report: dict) -> str:
+    """``design fit``: hold-out R2 / RMSE per output and family, the best family, the total Sobol' indices."""
+    lines = [f"design {report['design']!r}: {report['n_train']} training, {report['n_test']} test points "
+             f"(independent design); hold-out scores:"]
+    for s in report["scores"]:
+        lines.append(f"  {s['family']:<14} {s['output']:<48} R2 {s['r2']:8.4f}  RMSE {s['rmse']:.4g}")
+    for name, best in report["best"].items():
+        note = f" ({best['note']})" if best["note"] else ""
+        lines.append(f"best for {name}: {best['family']} R2 {best['r2']:.4f}{note}")
+    for row in report["sobol"]:
+        lines.append(f"  Sobol {row['output']} / {row['input']}: S1 {row['S1']:.3f}, ST {row['ST']:.3f}")
+    for spec, model_id in report["model_ids"].items():
+        lines.append(f"registered {spec} as {model_id} in {report['registry']}")
+    if report.get("report"):
+        lines.append(f"wrote {report['report']}")
+    return "\n".join(lines)

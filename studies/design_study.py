@@ -20,6 +20,7 @@ below :data:`SMOOTH_R2` is flagged, and a constant one (no R2) is reported as su
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time
@@ -35,9 +36,10 @@ from studies.surrogate_models import surrogate_lubrication
 from surrogates.compare import compare_families
 from surrogates.registry import save_model
 from surrogates.sensitivity import sobol_indices
+from tehl_solver.provenance import json_default
 
 __all__ = ["DEFAULT_DESIGN_FAMILIES", "SMOOTH_R2", "design_lubrication", "sample_design", "design_outputs",
-           "fit_design", "checkpoint_for"]
+           "fit_design", "checkpoint_for", "design_fit"]
 
 log = logging.getLogger(__name__)
 
@@ -245,3 +247,37 @@ def _register(registry, comparison, space: DesignSpace, meta: dict, test_meta: d
         ids[spec] = save_model(registry, model, pair="design:" + space.name, dataset_hash=meta["content_hash"],
                                metrics=metrics, identity=identity)
     return ids
+
+
+def design_fit(design, *, data=None, test=None, out=None, n_train: int = 40, n_test: int = 20, seed: int = 0,
+               workers: int | None = 1, scheduler: str | None = None, families: Sequence[str] = DEFAULT_DESIGN_FAMILIES,
+               registry: str | Path | None = None, n_base: int = 1024) -> dict:
+    """``design fit``: fit on given datasets, or first sample a training and an independent test design.
+
+    Without ``data`` and ``test``, ``out`` (a folder) receives ``train.parquet`` (Latin hypercube of ``n_train``
+    points, ``seed``) and ``test.parquet`` (``n_test`` points, ``seed + 1``) from :func:`sample_design`; then
+    :func:`fit_design`. With ``out``, the report is also written to ``out/fit.json``. The registry defaults to
+    ``out/design-registry.parquet`` when ``out`` is given.
+    """
+    space = design if isinstance(design, DesignSpace) else load_design(design)
+    if (data is None) != (test is None):
+        raise ValueError("give both --data and --test (a training and an independent test design), or neither "
+                         "(then both are sampled into --out)")
+    out = None if out is None else Path(out)
+    sampled = {}
+    if data is None:
+        if out is None:
+            raise ValueError("--out (a folder) is needed to sample the training and test designs")
+        out.mkdir(parents=True, exist_ok=True)
+        data, test = out / "train.parquet", out / "test.parquet"
+        for name, path, n, s in (("train", data, n_train, seed), ("test", test, n_test, seed + 1)):
+            sampled[name] = sample_design(space, n, s, path, workers=workers, scheduler=scheduler)
+    if registry is None and out is not None:
+        registry = out / "design-registry.parquet"
+    report = fit_design(space, data, test, families=families, registry=registry, n_base=n_base, seed=seed)
+    report.update({"data": str(data), "test": str(test), "sampled": sampled})
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "fit.json").write_text(json.dumps(report, default=json_default, indent=1))
+        report["report"] = str(out / "fit.json")
+    return report
