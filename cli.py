@@ -726,6 +726,9 @@ DesignN0 = Annotated[int, _opt("--n0", "With --adaptive: points of the starting 
 DesignBatch = Annotated[int, _opt("--batch", "With --adaptive: points per round.")]
 DesignFamilies = Annotated[list[str] | None, _opt("--family", "Surrogate family (rsm:<basis>, gp, mlp); repeat; "
                                                               "default rsm:quadratic, gp, mlp.")]
+DesignOutputs = Annotated[list[str] | None, _opt("--output", "Column to fit (objective, a constraint, "
+                                                             "<response>@<scenario>); repeat; default: the objective, "
+                                                             "the constraints and their responses per scenario.")]
 
 
 @command("sample", design_app)
@@ -776,8 +779,9 @@ def design_fit_command(design: DesignFile,
                        out: Annotated[Path | None, Out("Folder: sampled designs (without --data), fit.json, the "
                                                        "registry.")] = None,
                        n_train: NTrain = 40, n_test: NTest = 20, seed: DesignSeed = 0,
-                       families: DesignFamilies = None, registry: Annotated[Path | None, _opt(
-                           "--registry", "Parquet model registry (default: OUT/design-registry.parquet).")] = None,
+                       families: DesignFamilies = None, fit_outputs: DesignOutputs = None,
+                       registry: Annotated[Path | None, _opt("--registry", "Parquet model registry (default: "
+                                                                           "OUT/design-registry.parquet).")] = None,
                        n_base: Annotated[int, _opt("--n-base", "Sobol' base sample (a power of 2).")] = 1024,
                        workers: Workers = None, scheduler: Scheduler = None, as_json: Json = False) -> None:
     """System surrogates of a design's responses: hold-out R2 / RMSE per response, registry, Sobol' indices."""
@@ -793,7 +797,8 @@ def design_fit_command(design: DesignFile,
         v.registry_file("--registry", registry), check_registry(registry)
     report = design_fit(design, data=data, test=test, out=outputs().folder("--out", out), n_train=n_train,
                         n_test=n_test, seed=seed, workers=workers, scheduler=scheduler,
-                        families=tuple(families or DEFAULT_DESIGN_FAMILIES), registry=registry, n_base=n_base)
+                        families=tuple(families or DEFAULT_DESIGN_FAMILIES), outputs=fit_outputs, registry=registry,
+                        n_base=n_base)
     emit(report, as_json, text.design_fit_text)
 
 

@@ -251,7 +251,7 @@ def _register(registry, comparison, space: DesignSpace, meta: dict, test_meta: d
 
 def design_fit(design, *, data=None, test=None, out=None, n_train: int = 40, n_test: int = 20, seed: int = 0,
                workers: int | None = 1, scheduler: str | None = None, families: Sequence[str] = DEFAULT_DESIGN_FAMILIES,
-               registry: str | Path | None = None, n_base: int = 1024) -> dict:
+               outputs: Sequence[str] | None = None, registry: str | Path | None = None, n_base: int = 1024) -> dict:
     """``design fit``: fit on given datasets, or first sample a training and an independent test design.
 
     Without ``data`` and ``test``, ``out`` (a folder) receives ``train.parquet`` (Latin hypercube of ``n_train``
@@ -274,7 +274,8 @@ def design_fit(design, *, data=None, test=None, out=None, n_train: int = 40, n_t
             sampled[name] = sample_design(space, n, s, path, workers=workers, scheduler=scheduler)
     if registry is None and out is not None:
         registry = out / "design-registry.parquet"
-    report = fit_design(space, data, test, families=families, registry=registry, n_base=n_base, seed=seed)
+    report = fit_design(space, data, test, families=families, outputs=outputs, registry=registry, n_base=n_base,
+                        seed=seed)
     report.update({"data": str(data), "test": str(test), "sampled": sampled})
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
