@@ -1,11 +1,11 @@
 """Design points of the gear system through true dynamic runs: one gearbox copy, one run per scenario.
 
-The oracle of the design level (docs/design.md): a design point ``x`` of a :class:`doe.design_space.DesignSpace`
-is the base gearbox with the gearbox variables' values (:meth:`~doe.design_space.DesignSpace.gearbox_at`, validated
+The oracle of the design level (docs/design.md): a design point ``x`` of a :class:`doe.design_file.DesignSpace`
+is the base gearbox with the gearbox variables' values (:meth:`~doe.design_file.DesignSpace.gearbox_at`, validated
 like a file), run by :func:`dynamics.simulate.simulate` at each scenario's sun speed and torque; the responses of
 each run are the flat ``<scope>.<quantity>`` numbers of :func:`dynamics.responses.system_responses`, stored per
 scenario as ``<response>@<label>`` columns, and the objective and constraints of the design file are reduced from them
-(:func:`doe.design_space.objective_and_constraints`).
+(:func:`doe.design_file.objective_and_constraints`).
 
 :func:`evaluate_design` runs the points on the DOE's task runner (:func:`doe.sweep_runner.run_tasks`: in this
 process, on local worker processes, each on one BLAS thread, or on a Dask cluster), in batches; each finished
@@ -36,7 +36,7 @@ import pyarrow.parquet as pq
 
 from doe.checkpoint import Journal, Memory, run_key
 from doe.datahash import content_hash
-from doe.design_space import DesignSpace, objective_and_constraints, scenario_column
+from doe.design_file import DesignSpace, objective_and_constraints, scenario_column
 from doe.files import read_parquet, write_atomic
 from doe.sweep_runner import run_tasks
 from dynamics.integrate import InstabilityError

@@ -34,8 +34,8 @@ import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
+from doe.design_file import DesignSpace, load_design
 from doe.design_runs import design_provenance, evaluate_design, write_design_dataset
-from doe.design_space import DesignSpace, load_design
 from doe.lhs import latin_hypercube
 from doe.sequential import candidate_pool, select_batch
 from studies.design_study import design_lubrication, design_outputs

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from doe.design_file import DesignSpace, load_design, scenario_column
 from doe.design_runs import design_provenance, evaluate_design, load_design_dataset, write_design_dataset
-from doe.design_space import DesignSpace, load_design, scenario_column
 from doe.lhs import latin_hypercube
 from studies.surrogate_models import surrogate_lubrication
 from surrogates.compare import compare_families
@@ -72,7 +72,7 @@ def sample_design(design, n: int, seed: int, out: str | Path, *, workers: int | 
     Parameters
     ----------
     design : path or DesignSpace
-        The design file (:func:`doe.design_space.load_design`) or a checked design.
+        The design file (:func:`doe.design_file.load_design`) or a checked design.
     n, seed : int
         Points (>= 2) and seed (>= 0) of the Latin hypercube; another seed gives an independent test design.
     out : path

@@ -9,8 +9,8 @@ import pandas as pd
 from typer.testing import CliRunner
 
 from cli import app
+from doe.design_file import load_design
 from doe.design_runs import design_columns, write_design_dataset
-from doe.design_space import load_design
 
 runner = CliRunner()
 

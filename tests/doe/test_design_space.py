@@ -1,4 +1,4 @@
-"""The design file of the gear system (doe.design_space): checks against the gearbox schema and [operating]."""
+"""The design file of the gear system (doe.design_file): checks against the gearbox schema and [operating]."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from doe.design_space import (
+from doe.design_file import (
     TEHL_FIXED_KEYS,
     DesignError,
     load_design,

@@ -13,13 +13,13 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+from doe.design_file import parse_design
 from doe.design_runs import (
     design_columns,
     evaluate_design,
     load_design_dataset,
     write_design_dataset,
 )
-from doe.design_space import parse_design
 from dynamics.gearbox import load_gearbox, with_values
 from dynamics.integrate import InstabilityError
 from dynamics.simulate import simulate
