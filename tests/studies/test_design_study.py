@@ -16,12 +16,14 @@ import pytest
 from doe.design_file import parse_design
 from doe.design_runs import (
     design_columns,
+    design_provenance,
     evaluate_design,
     load_design_dataset,
     write_design_dataset,
 )
 from dynamics.gearbox import load_gearbox, with_values
 from dynamics.integrate import InstabilityError
+from dynamics.lubrication import TabulatedLubrication
 from dynamics.simulate import simulate
 from studies.design_adaptive import adaptive_design, round_checkpoint
 from studies.design_study import fit_design, sample_design
@@ -181,3 +183,30 @@ def test_adaptive_design_runs_rounds_to_its_budget(tmp_path):
     if report["stopped"] == "budget":
         assert len(frame) == 14 and report["rounds"] == 2
     assert not round_checkpoint(out, 0).exists()
+
+
+class LinearFilm:
+    """A film predictor with a known law (h_c = 1 um - 1e-12 w, friction 0.05 w sign(srr)), named like a
+    registered model; module-level, so that the runner could ship it to worker processes."""
+
+    model_id_, family = "linear-film-test", "test"
+
+    def predict(self, X):
+        R, srr, u_e, w = np.asarray(X).T
+        return np.column_stack([1.0e-6 - 1.0e-12 * w, 0.05 * w * np.sign(srr)])
+
+
+def test_a_tehl_design_runs_with_its_film_model_and_records_it():
+    tehl = parse_design(DESIGN.format(torques="[150.0]").replace(
+        'name = "tiny tip relief"', 'name = "t"\nlubrication = "tehl"\nmodels = "x"').replace(
+        '[[constraints]]\nresponse = "gearbox.contact_loss_share"\nmax = 0.0',
+        '[[constraints]]\nresponse = "gearbox.min_lambda"\nmin = 1.0'))
+    law = TabulatedLubrication(LinearFilm(), name="linear film", out_of_box="clip")
+    row = evaluate_design(tehl, [[10e-6, 2e-3]], lubrication=law).loc[0]
+    direct = simulate(tehl.gearbox_at([10e-6, 2e-3]), 3000.0, 150.0, duration=0.005, lubrication=law).responses
+    assert row["status"] == "ok"
+    assert row["gearbox.min_lambda@150Nm"] == direct["gearbox.min_lambda"]
+    # lambda = h_c / sigma with sigma = sqrt(pi/2) sqrt(2) 0.4 um (ground flanks): below the unloaded 1 um film's
+    assert 0.0 < row["min(gearbox.min_lambda)"] < 1.0e-6 / (math.sqrt(math.pi / 2) * math.sqrt(2) * 0.4e-6)
+    film = design_provenance(tehl, law)["film_models"]
+    assert film["models"]["planet-ring"]["model_id"] == "linear-film-test"
