@@ -8,12 +8,12 @@ scenario as ``<response>@<label>`` columns, and the objective and constraints of
 (:func:`doe.design_file.objective_and_constraints`).
 
 :func:`evaluate_design` runs the points on the DOE's task runner (:func:`doe.sweep_runner.run_tasks`: in this
-process, on local worker processes, each on one BLAS thread, or on a Dask cluster), in batches; each finished
-batch's rows are appended to a checkpoint journal (:class:`doe.checkpoint.Journal`, keyed by the points, the design's
-content hash, the lubrication's provenance and the code), so an interrupted run loses at most the batch in flight and
-``resume=True`` runs only the rest. A scenario whose integration diverges or is refused is recorded (NaN responses,
-``status`` ``failed`` with the reason), never raised. The rows are sorted by index; only the wall times are
-measurements.
+process, on local worker processes, each on one BLAS thread, or on a Dask cluster), in batches (two points per
+local worker, :data:`DASK_BATCH` on Dask); each finished batch's rows are appended to a checkpoint journal
+(:class:`doe.checkpoint.Journal`, keyed by the points, the design's content hash, the lubrication's provenance and
+the code), so an interrupted run loses at most the batch in flight and ``resume=True`` runs only the rest. A
+scenario whose integration diverges or is refused is recorded (NaN responses, ``status`` ``failed`` with the
+reason), never raised. The rows are sorted by index; only the wall times are measurements.
 
 :func:`write_design_dataset` / :func:`load_design_dataset` store a design as Parquet, replaced atomically
 (:func:`doe.files.write_atomic`), with its metadata (the design, the design file's hash, the base gearbox's content
@@ -46,11 +46,14 @@ from dynamics.simulate import simulate
 from tehl_solver.provenance import canonical_json
 
 __all__ = ["DESIGN_METADATA_KEY", "run_responses", "design_point", "evaluate_design", "design_columns",
-           "response_columns", "design_provenance", "write_design_dataset", "load_design_dataset", "BATCH_PER_WORKER"]
+           "response_columns", "design_provenance", "write_design_dataset", "load_design_dataset", "BATCH_PER_WORKER",
+           "DASK_BATCH"]
 
 DESIGN_METADATA_KEY = b"tribodyn-design"
 BATCH_PER_WORKER = 2
-"""Points per worker in one batch of :func:`evaluate_design` (a batch is journaled when it is done)."""
+"""Points per local worker in one batch of :func:`evaluate_design` (a batch is journaled when it is done)."""
+DASK_BATCH = 32
+"""Points in one batch on a Dask cluster (whose size this process does not know)."""
 _MEASURED = ("wall_time",)
 
 
@@ -167,7 +170,7 @@ def evaluate_design(space: DesignSpace, X, *, lubrication=None, workers: int | N
     try:
         todo = [{"index": i, "x": X[i - first_index].tolist(), "space": space, "lubrication": law}
                 for i in indices if i not in store.rows]
-        size = max(1, BATCH_PER_WORKER * (workers or os.cpu_count() or 1)) if scheduler is None else max(1, len(todo))
+        size = BATCH_PER_WORKER * (workers or os.cpu_count() or 1) if scheduler is None else DASK_BATCH
         for start in range(0, len(todo), size):
             batch = todo[start:start + size]
             for row in run_tasks(design_point, batch, workers=None if scheduler else workers, scheduler=scheduler):
