@@ -13,6 +13,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+import doe.design_runs as doe_design_runs
 from doe.design_file import parse_design
 from doe.design_runs import (
     design_columns,
@@ -210,3 +211,31 @@ def test_a_tehl_design_runs_with_its_film_model_and_records_it():
     assert 0.0 < row["min(gearbox.min_lambda)"] < 1.0e-6 / (math.sqrt(math.pi / 2) * math.sqrt(2) * 0.4e-6)
     film = design_provenance(tehl, law)["film_models"]
     assert film["models"]["planet-ring"]["model_id"] == "linear-film-test"
+
+
+def test_an_interrupted_adaptive_design_resumes_to_the_same_rows(tmp_path, monkeypatch):
+    space = parse_design(DESIGN.format(torques="[150.0]"))
+    settings = AdaptiveSettings(target_r2=0.999999, budget=14, n0=10, batch=4, n_candidates=64, confirm=1)
+    whole = adaptive_design(space, tmp_path / "whole.parquet", settings=settings, outputs=["objective"])
+    real, calls, ran = doe_design_runs.run_tasks, [], []
+
+    def interrupted(func, tasks, **kw):
+        calls.append(len(tasks))
+        if len(calls) == 7:  # round 0: 5 batches of 2 points; round 1: the second batch
+            raise KeyboardInterrupt
+        return real(func, tasks, **kw)
+
+    monkeypatch.setattr(doe_design_runs, "run_tasks", interrupted)
+    out = tmp_path / "cut.parquet"
+    with pytest.raises(KeyboardInterrupt):
+        adaptive_design(space, out, settings=settings, outputs=["objective"])
+    assert round_checkpoint(out, 1).exists() and not out.exists()
+    monkeypatch.setattr(doe_design_runs, "run_tasks", lambda func, tasks, **kw: ran.append(len(tasks)) or
+                        real(func, tasks, **kw))
+    resumed = adaptive_design(space, out, settings=settings, outputs=["objective"], resume=True)
+    assert sum(ran) == 2  # only the two points of the interrupted batch ran again
+    a, _ = load_design_dataset(tmp_path / "whole.parquet")
+    b, _ = load_design_dataset(out)
+    cols = [c for c in a.columns if not c.startswith("wall_time")]
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    assert resumed["history"] == whole["history"]
