@@ -44,7 +44,7 @@ from tehl_solver.provenance import content_hash
 
 __all__ = ["DesignError", "DesignVariable", "Scenario", "Objective", "Constraint", "DesignSpace", "load_design",
            "parse_design", "QUANTITIES", "OPERATING_KEYS", "TEHL_FIXED_KEYS", "AGGREGATES", "LUBRICATIONS",
-           "DEFAULT_DURATION_S", "aggregate", "scenario_column", "objective_and_constraints"]
+           "DEFAULT_DURATION_S", "OUT_OF_BOX", "aggregate", "scenario_column", "objective_and_constraints"]
 
 
 class DesignError(ValueError):
@@ -64,12 +64,15 @@ constants) other than through R, srr, u_e and w: refused as variables when the l
 AGGREGATES = ("max", "mean", "min")
 """How a response is reduced over the scenarios."""
 LUBRICATIONS = ("dry", "tehl")
+OUT_OF_BOX = ("warn", "raise", "clip")
+"""What a ``tehl`` run does with film-model queries outside the training box (:mod:`dynamics.lubrication`): the
+fractions are always recorded per run; ``raise`` refuses the run (the point is then recorded as failed)."""
 DEFAULT_DURATION_S = 0.05
 """Recorded window of each dynamic run [s] when the design file gives none."""
 
 _SENSES = ("minimize", "maximize")
 _TOP_KEYS = {"design", "variables", "objective", "constraints"}
-_DESIGN_KEYS = {"name", "gearbox", "lubrication", "models", "speed_rpm", "torques_nm", "duration"}
+_DESIGN_KEYS = {"name", "gearbox", "lubrication", "models", "out_of_box", "speed_rpm", "torques_nm", "duration"}
 _VARIABLE_KEYS = {"key", "low", "high", "unit"}
 _OBJECTIVE_KEYS = {"response", "over_scenarios", "sense"}
 _CONSTRAINT_KEYS = {"response", "over_scenarios", "min", "max"}
@@ -186,6 +189,10 @@ class DesignSpace:
     constraints : tuple of Constraint
     text : str
         The design file's text (its hash is part of :meth:`content_hash`).
+    source : str
+        Where the text came from (a path).
+    out_of_box : str
+        ``warn``, ``raise`` or ``clip`` (:data:`OUT_OF_BOX`): the film models' out-of-box policy of a ``tehl`` design.
     """
 
     name: str
@@ -201,6 +208,7 @@ class DesignSpace:
     constraints: tuple[Constraint, ...]
     text: str
     source: str = "<string>"
+    out_of_box: str = "warn"
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -275,7 +283,8 @@ class DesignSpace:
     def to_dict(self) -> dict:
         """The checked design as plain data (recorded with datasets and models)."""
         return {"name": self.name, "gearbox_file": self.gearbox_file, "gearbox_hash": self.gearbox.content_hash(),
-                "lubrication": self.lubrication, "models": self.models, "speed_rpm": self.speed_rpm,
+                "lubrication": self.lubrication, "models": self.models, "out_of_box": self.out_of_box,
+                "speed_rpm": self.speed_rpm,
                 "torques_nm": list(self.torques_nm), "duration": self.duration,
                 "variables": [v.to_dict() for v in self.variables],
                 "objective": None if self.objective is None else self.objective.to_dict(),
@@ -330,6 +339,7 @@ def parse_design(text: str, *, source: str = "<string>", base_dir: str | Path = 
     if lubrication == "tehl" and models is None:
         raise DesignError("design.models is required with lubrication = \"tehl\" (a Table 1 folder or a registry "
                           "file of film surrogates)")
+    out_of_box = _choice(head, "out_of_box", "design", OUT_OF_BOX, "warn")
     variables = _variables(data.get("variables"), gearbox, lubrication)
     speed, torques, duration = _operating(head, gearbox, {v.key for v in variables})
     objective = _objective(data.get("objective"), gearbox, lubrication)
@@ -338,7 +348,7 @@ def parse_design(text: str, *, source: str = "<string>", base_dir: str | Path = 
                        gearbox_file=None if gearbox_file is None else str(gearbox_file), lubrication=lubrication,
                        models=None if models is None else str(models), speed_rpm=speed, torques_nm=torques,
                        duration=duration, variables=variables, objective=objective, constraints=constraints,
-                       text=text, source=source)
+                       text=text, source=source, out_of_box=out_of_box)
 
 
 def _with(gearbox: Gearbox, table: str, values: Mapping) -> Gearbox:

@@ -81,7 +81,7 @@ def design_point(task: Mapping) -> dict:
     for scenario in space.scenarios:
         speed, torque = space.operating_at(x, scenario)
         t0 = time.perf_counter()
-        responses = {}
+        responses, result = {}, None
         if gearbox is not None:
             try:
                 result = simulate(gearbox, speed, torque, duration=space.duration, lubrication=task["lubrication"])
@@ -90,12 +90,22 @@ def design_point(task: Mapping) -> dict:
                 reasons.append(f"{scenario.label}: {type(exc).__name__}: {exc}"[:500])
         for name in response_columns(space):
             row[scenario_column(name, scenario)] = float(responses.get(name, math.nan))
+        row.update(_out_of_box(result, scenario.label))
         row[f"wall_time@{scenario.label}"] = time.perf_counter() - t0
     objective, constraints = objective_and_constraints(space, row)
     row.update({"objective": objective, **constraints})
     row.update({"status": "failed" if reasons else "ok", "reason": "; ".join(reasons),
                 "wall_time": time.perf_counter() - start})
     return row
+
+
+def _out_of_box(result, label: str) -> dict[str, float]:
+    """The film models' out-of-box shares of a lubricated run: the worst mesh's share of pair-steps whose load left
+    the table's w range, and of positions with R, srr or u_e outside the box [-] (NaN: dry or failed)."""
+    report = None if result is None else result.out_of_box
+    worst = (report or {}).get("worst", {})
+    return {f"out_of_box_load@{label}": float(worst.get("out_of_box", math.nan)),
+            f"out_of_box_kinematic@{label}": float(worst.get("kinematic_fraction", math.nan))}
 
 
 def response_columns(space: DesignSpace) -> tuple[str, ...]:
@@ -109,6 +119,7 @@ def response_columns(space: DesignSpace) -> tuple[str, ...]:
 def design_columns(space: DesignSpace) -> list[str]:
     """The columns of a design frame, in order."""
     per_scenario = [scenario_column(r, s) for s in space.scenarios for r in response_columns(space)]
+    per_scenario += [f"out_of_box_{kind}@{s.label}" for s in space.scenarios for kind in ("load", "kinematic")]
     return (["index", *space.names, *per_scenario, "objective", *(c.name for c in space.constraints),
              "status", "reason", "wall_time", *(f"wall_time@{s.label}" for s in space.scenarios)])
 

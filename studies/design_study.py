@@ -50,13 +50,13 @@ SMOOTH_R2 = 0.9
 points for its features)."""
 
 
-def design_lubrication(space: DesignSpace, *, allow_foreign: bool = False, out_of_box: str = "warn"):
+def design_lubrication(space: DesignSpace, *, allow_foreign: bool = False):
     """None for a dry design; for ``tehl`` the film surrogates of ``design.models`` checked against the base gearbox
-    (:func:`studies.surrogate_models.surrogate_lubrication`)."""
+    (:func:`studies.surrogate_models.surrogate_lubrication`), with the design's ``out_of_box`` policy."""
     if space.lubrication == "dry":
         return None
     return surrogate_lubrication(Path(space.models), gearbox=space.gearbox, allow_foreign=allow_foreign,
-                                 out_of_box=out_of_box)
+                                 out_of_box=space.out_of_box)
 
 
 def checkpoint_for(out: str | Path) -> Path:

@@ -82,6 +82,7 @@ def test_content_hash_follows_the_file_text_and_the_bounds():
     ({"design_extra": "lubrication = \"wet\""}, ["design.lubrication", "'wet'"]),
     ({"design_extra": "speed_rpm = 9000.0"}, ["design.speed_rpm", "envelope"]),
     ({"design_extra": "colour = 1"}, ["unknown key 'colour'"]),
+    ({"design_extra": 'out_of_box = "ignore"'}, ["design.out_of_box must be one of warn, raise, clip"]),
 ])
 def test_bad_variables_name_the_key_and_the_rule(kwargs, words):
     with pytest.raises(DesignError) as info:

@@ -79,7 +79,8 @@ def test_a_design_point_is_the_direct_run_of_its_gearbox(space):
                                                          row["gearbox.contact_loss_share@150Nm"])
     # the variable reaches the run: 10 um of relief changes the planet-ring force fluctuation by more than 10 %
     assert abs(frame.loc[0, "objective"] / frame.loc[1, "objective"] - 1.0) > 0.1
-    assert math.isnan(row["gearbox.min_lambda@50Nm"])  # dry: no film
+    assert math.isnan(row["gearbox.min_lambda@50Nm"])  # dry: no film, no film model's box
+    assert math.isnan(row["out_of_box_load@50Nm"])
 
 
 def test_resume_reads_the_journal_and_a_foreign_journal_is_refused(space, tmp_path, monkeypatch):
@@ -209,6 +210,7 @@ def test_a_tehl_design_runs_with_its_film_model_and_records_it():
     assert row["gearbox.min_lambda@150Nm"] == direct["gearbox.min_lambda"]
     # lambda = h_c / sigma with sigma = sqrt(pi/2) sqrt(2) 0.4 um (ground flanks): below the unloaded 1 um film's
     assert 0.0 < row["min(gearbox.min_lambda)"] < 1.0e-6 / (math.sqrt(math.pi / 2) * math.sqrt(2) * 0.4e-6)
+    assert 0.0 <= row["out_of_box_load@150Nm"] <= 1.0  # recorded for every lubricated run
     film = design_provenance(tehl, law)["film_models"]
     assert film["models"]["planet-ring"]["model_id"] == "linear-film-test"
 
