@@ -8,7 +8,8 @@ The loop is that of the oracle's adaptive design (:mod:`surrogates.adaptive`), a
 2. a GP (:class:`surrogates.gp.GP`) of the outputs (:func:`studies.design_study.design_outputs`) on the ok points;
    its accuracy is estimated from the acquired points only: closed-form leave-one-out
    (:meth:`surrogates.gp.GP.loo_predict`), each point's error weighted by its Voronoi share of the box
-   (:func:`surrogates.adaptive.voronoi_weights`); an output that is constant on the acquired points counts as met;
+   (:func:`surrogates.adaptive.voronoi_weights`); an output that is constant on the acquired points (to
+   :data:`studies.design_study.CONSTANT_SPAN` of its size) counts as met;
 3. stop when every output's estimated R2 reaches ``target_r2`` at ``confirm`` consecutive rounds, or at the
    budget; else choose the next batch from a Sobol' candidate pool (:func:`doe.sequential.candidate_pool`) by
    ``sum_j std_j(x) / range_j`` with the distance penalty of :func:`doe.sequential.select_batch`, run it, go to 2.
@@ -38,7 +39,7 @@ from doe.design_file import DesignSpace, load_design
 from doe.design_runs import design_provenance, evaluate_design, write_design_dataset
 from doe.lhs import latin_hypercube
 from doe.sequential import candidate_pool, select_batch
-from studies.design_study import design_lubrication, design_outputs
+from studies.design_study import CONSTANT_SPAN, design_lubrication, design_outputs
 from surrogates.adaptive import AdaptiveSettings, voronoi_weights
 from surrogates.families import make_model
 from surrogates.protocol import ExtrapolationWarning
@@ -67,8 +68,9 @@ def loo_estimate(gp, X_unit: np.ndarray, Y: np.ndarray, pool: np.ndarray, names)
     mse = np.sum(w * (Y - pred) ** 2, axis=0)
     var = np.sum(w * (Y - np.sum(w * Y, axis=0)) ** 2, axis=0)
     span = np.ptp(Y, axis=0)
-    return {name: {"r2": float(1.0 - mse[j] / var[j]) if var[j] > 0 else math.nan,
-                   "nrmse": float(np.sqrt(mse[j]) / span[j]) if span[j] > 0 else math.nan}
+    varies = span > CONSTANT_SPAN * np.max(np.abs(Y), axis=0)  # else constant to round-off: no estimate (met)
+    return {name: {"r2": float(1.0 - mse[j] / var[j]) if varies[j] else math.nan,
+                   "nrmse": float(np.sqrt(mse[j]) / span[j]) if varies[j] else math.nan}
             for j, name in enumerate(names)}
 
 

@@ -38,13 +38,16 @@ from surrogates.registry import save_model
 from surrogates.sensitivity import sobol_indices
 from tehl_solver.provenance import json_default
 
-__all__ = ["DEFAULT_DESIGN_FAMILIES", "SMOOTH_R2", "design_lubrication", "sample_design", "design_outputs",
-           "fit_design", "checkpoint_for", "design_fit"]
+__all__ = ["DEFAULT_DESIGN_FAMILIES", "SMOOTH_R2", "CONSTANT_SPAN", "design_lubrication", "sample_design",
+           "design_outputs", "fit_design", "checkpoint_for", "design_fit"]
 
 log = logging.getLogger(__name__)
 
 DEFAULT_DESIGN_FAMILIES = ("rsm:quadratic", "gp", "mlp")
 """Families fitted by :func:`fit_design`: a complete quadratic response surface, the Gaussian process, the MLP."""
+CONSTANT_SPAN = 1e-6
+"""Relative range [-] on the test design at or below which an output counts as constant: what is left there is
+round-off and solver tolerance (a backlash that never opens moves the forces by about 1e-9 of their size)."""
 SMOOTH_R2 = 0.9
 """Best hold-out R2 below which an output is flagged as not well predicted (not smooth over the box, or too few
 points for its features)."""
@@ -190,7 +193,7 @@ def fit_design(design, data, test, *, families: Sequence[str] = DEFAULT_DESIGN_F
     comparison = compare_families(X, Y, Xt, Yt, families, box=space.bounds, output_names=outputs,
                                   params={f: {"input_names": list(space.names)} for f in families})
     model_ids = _register(registry, comparison, space, meta, test_meta) if registry is not None else {}
-    best = _best(comparison, outputs)
+    best = _best(comparison, outputs, Yt)
     sobol = _sobol(comparison, space, best, n_base, seed)
     table = comparison.table
     return {"design": space.name, "design_hash": space.content_hash(), "n_train": int(X.shape[0]),
@@ -201,15 +204,20 @@ def fit_design(design, data, test, *, families: Sequence[str] = DEFAULT_DESIGN_F
             "registry": None if registry is None else str(registry), "smooth_r2": SMOOTH_R2}
 
 
-def _best(comparison, outputs: Sequence[str]) -> dict:
-    """Per output: the family with the best hold-out R2, its R2 and RMSE, and a note where it falls short."""
+def _best(comparison, outputs: Sequence[str], Y_test: np.ndarray) -> dict:
+    """Per output: the family with the best hold-out R2, its R2 and RMSE, and a note where it falls short.
+
+    An output whose range on the test design is at most :data:`CONSTANT_SPAN` of its magnitude is constant to
+    round-off (e.g. a tip-relief amount with a zero relief length): its R2 says nothing, and no family is chosen.
+    """
     out = {}
-    for name in outputs:
+    for j, name in enumerate(outputs):
         rows = comparison.table[comparison.table["output"] == name]
         finite = rows[np.isfinite(rows["r2"].to_numpy(dtype=float))]
-        if finite.empty:
+        y = Y_test[:, j]
+        if finite.empty or np.ptp(y) <= CONSTANT_SPAN * np.max(np.abs(y)):
             out[name] = {"family": None, "r2": math.nan, "rmse": float(rows["rmse"].min()),
-                         "note": "constant on the test design (no R2)"}
+                         "note": f"constant on the test design (range {np.ptp(y):.3g}): no R2, no Sobol' indices"}
             continue
         row = finite.loc[finite["r2"].idxmax()]
         r2 = float(row["r2"])

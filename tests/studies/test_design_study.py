@@ -147,6 +147,7 @@ def _synthetic(space, path, n, seed):
     frame["index"] = np.arange(n)
     frame[list(space.names)] = X
     frame["objective"] = 1000.0 + 500.0 * unit[:, 0] + 250.0 * unit[:, 1]
+    frame["max(gearbox.contact_loss_share)"] = 0.25 + 1e-12 * unit[:, 0]  # constant but for round-off
     frame["status"], frame["reason"] = "ok", ""
     write_design_dataset(path, frame, {"design_hash": space.content_hash(), "seed": seed})
     return path
@@ -156,8 +157,10 @@ def test_fit_design_scores_and_sobol_of_an_exact_function(space, tmp_path):
     train = _synthetic(space, tmp_path / "a.parquet", 30, 0)
     test = _synthetic(space, tmp_path / "b.parquet", 15, 1)
     registry = tmp_path / "reg.parquet"
-    report = fit_design(space, train, test, families=("rsm:quadratic", "gp"), outputs=["objective"],
-                        registry=registry, n_base=1024)
+    report = fit_design(space, train, test, families=("rsm:quadratic", "gp"),
+                        outputs=["objective", "max(gearbox.contact_loss_share)"], registry=registry, n_base=1024)
+    assert report["best"]["max(gearbox.contact_loss_share)"]["family"] is None
+    assert "constant on the test design" in report["best"]["max(gearbox.contact_loss_share)"]["note"]
     best = report["best"]["objective"]
     assert best["r2"] > 0.9999 and best["note"] == ""
     # Sobol' indices of an additive linear function of independent uniform inputs: S_i = c_i^2 / sum c^2
