@@ -161,6 +161,16 @@ class FVWalls:
         q[:-1] += a_dn[:-1] * Tw[1:]
         return q
 
+    def linear_part(self) -> np.ndarray:
+        """The linear part of the two fluxes as :func:`tehl_solver.energy_linalg.wall_operator` takes it: array of
+        shape (2, 6, n), per wall the rows a_w, a_n, a_n2 (zero), a_up, a_dn and the layers (kw, kn, kn) in row 5."""
+        n = self.coefficients[0][2].size
+        lin = np.zeros((2, 6, n))
+        for wall, (kw, kn, a_w, a_n, a_up, a_dn, _) in enumerate(self.coefficients):
+            lin[wall, 0], lin[wall, 1], lin[wall, 3], lin[wall, 4] = a_w, a_n, a_up, a_dn
+            lin[wall, 5, :3] = kw, kn, kn
+        return lin
+
     def fluxes(self, T: np.ndarray):
         """The heat fluxes into solid 1 and solid 2 [W/m^2]."""
         return self.flux(T, 0), self.flux(T, 1)

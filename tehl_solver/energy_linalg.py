@@ -111,8 +111,72 @@ def band_solve(lu, kl, ku, piv, b):  # pragma: no cover - numba
     return x
 
 
+@nb.njit(cache=True, nogil=True)
+def band_solve_t(lu_t, kl, ku, piv, b):  # pragma: no cover - numba
+    """:func:`band_solve` with the factors transposed (``lu_t = lu.T``, C-contiguous): the same operations in the
+    same order (the same solution to the last bit), each column of the factors read from contiguous memory."""
+    n = b.size
+    kd = kl + ku
+    x = b.copy()
+    for j in range(n - 1):
+        lm = min(kl, n - j - 1)
+        p = piv[j]
+        if p != j:
+            t = x[p]
+            x[p] = x[j]
+            x[j] = t
+        xj = x[j]
+        if xj != 0.0:
+            for i in range(1, lm + 1):
+                x[j + i] -= lu_t[j, kd + i] * xj
+    for j in range(n - 1, -1, -1):
+        xj = x[j] / lu_t[j, kd]
+        x[j] = xj
+        if xj != 0.0:
+            for i in range(max(0, j - kd), j):
+                x[i] -= lu_t[j, kd + i - j] * xj
+    return x
+
+
+@nb.njit(cache=True, nogil=True)
+def wall_operator(lu_t, kl, ku, piv, scale, nz, v, lin, Moff, jae1, jae2):  # pragma: no cover - numba
+    """One product of the wall coupling in one compiled pass: z = A^-1 S v (the band solve of the wall parts ``v``,
+    2n values, added to the wall rows) and (I - K) v with K v = jae M_up q_lin(z).
+
+    ``lin`` (shape (2, 6, n)) holds for each wall the linear part of its heat flux, q_lin = a_w T_w + a_n T_n +
+    a_n2 T_n2 + a_up T_w(i-1) + a_dn T_w(i+1) (rows a_w, a_n, a_n2, a_up, a_dn and the layers kw, kn, kn2 in
+    row 5, entries 0-2); ``Moff`` is the strictly lower part of the moving-heat-source matrix."""
+    n = v.size // 2
+    N = n * nz
+    b = np.zeros(N)
+    for i in range(n):
+        b[i * nz] += v[i]
+        b[i * nz + nz - 1] += v[n + i]
+    for r in range(N):
+        b[r] *= scale[r]
+    z = band_solve_t(lu_t, kl, ku, piv, b)
+    out = v.copy()
+    q = np.empty(n)
+    for w in range(2):
+        kw, kn, kn2 = int(lin[w, 5, 0]), int(lin[w, 5, 1]), int(lin[w, 5, 2])
+        for i in range(n):
+            qi = lin[w, 0, i] * z[i * nz + kw] + lin[w, 1, i] * z[i * nz + kn] + lin[w, 2, i] * z[i * nz + kn2]
+            if i > 0:
+                qi += lin[w, 3, i] * z[(i - 1) * nz + kw]
+            if i < n - 1:
+                qi += lin[w, 4, i] * z[(i + 1) * nz + kw]
+            q[i] = qi
+        jae = jae1 if w == 0 else jae2
+        for i in range(n):
+            acc = 0.0
+            for j in range(i):
+                acc += Moff[i, j] * q[j]
+            out[w * n + i] -= jae * acc
+    return z, out
+
+
 def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, *, krylov=True, sweeps=6,
-                          rtol=_RTOL):
+                          rtol=_RTOL, linear=None):
     """Temperatures of shape (n, nz) [K] from the band rows ``ab``, ``rhs`` (wall rows: their local part) and the
     walls' upstream heat-source parts y_w = jae_w (M_up q_w(T)) added to the wall rows with T0.
 
@@ -125,6 +189,8 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     diverge, at a few per cent of its cost. Otherwise the upstream part is lagged and swept ``sweeps`` times,
     starting from ``T_prev``. ``rtol`` is the GMRES tolerance (relative residual) [-]; an iteration of the
     outer thermal loop far from its solution may take a looser one than the default (inexact inner solve).
+    ``linear``: the linear part of ``wall_flux`` as coefficient arrays (:func:`wall_operator`'s ``lin``), with which
+    the GMRES products run compiled (the same operator; without it they call ``wall_flux``).
     """
     N = rhs.size
     nz = N // n
@@ -137,12 +203,13 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     base = rhs.ravel().copy()
     base[0::nz] += T0
     base[nz - 1 :: nz] += T0
+    lu_t = np.ascontiguousarray(lu_band.T)  # row j: column j of the factors (contiguous for the solves)
 
     def solve_with(y, b0):
         b = b0.copy()
         b[0::nz] += y[:n]
         b[nz - 1 :: nz] += y[n:]
-        return band_solve(lu_band, kl, ku, piv, b * scale).reshape(n, nz)
+        return band_solve_t(lu_t, kl, ku, piv, b * scale).reshape(n, nz)
 
     def upstream(T):
         q1, q2 = wall_flux(T)
@@ -150,21 +217,14 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
         return np.concatenate((jae[0] * up[:, 0], jae[1] * up[:, 1]))
 
     if krylov:
-        zero = np.zeros(N)
-        y_b = upstream(solve_with(np.zeros(2 * n), base))
-        y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
-        products = [0]
+        fused = None
+        if linear is not None:
+            Mc = np.ascontiguousarray(Moff)
 
-        def operator(y):
-            products[0] += 1
-            return y - (upstream(solve_with(y, zero)) - y_0)
-
-        y, res = gmres(operator, y_b, upstream(T_prev), rtol=rtol)
-        if not (res <= max(1e-6, 100.0 * rtol) and np.all(np.isfinite(y))):
-            raise ConvergenceError(f"GMRES of the energy equation's wall coupling did not converge (relative "
-                                   f"residual {res:.3g} after {products[0]} operator products)", residual=float(res),
-                                   iterations=products[0])
-        return solve_with(y, base)
+            def fused(v):
+                z, av = wall_operator(lu_t, kl, ku, piv, scale, nz, v, linear, Mc, float(jae[0]), float(jae[1]))
+                return z, av
+        return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol, fused)
     T = T_prev
     for _ in range(sweeps):
         T_new = solve_with(upstream(T), base)
@@ -173,6 +233,80 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
         if change < 1e-3:
             break
     return T
+
+
+def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: float, fused=None, restart: int = 30,
+                  cycles: int = 4):
+    """Temperatures with the walls' upstream parts y solved exactly from y = K y + y_b, K y = up(A^-1 S y) - up(0),
+    by restarted GMRES (:func:`gmres`'s algorithm) started from y = up(T_prev), y_b = up(A^-1 b).
+
+    The temperatures are affine in y, T = T_b + A^-1 S y, so the band solves A^-1 S v of the Krylov vectors and
+    their operator products are kept and combined with the GMRES coefficients: T and the true residual
+    y_b - (I - K) y come out of the same combinations as y, without two more band solves and one more product.
+    ``fused(v)``, if given, returns the same pair as the products here, (A^-1 S v, (I - K) v), compiled.
+    Raises ConvergenceError when the relative residual stays above max(1e-6, 100 rtol)."""
+    N = n * nz
+    zero = np.zeros(N)
+    T_b = solve_with(np.zeros(2 * n), base).ravel()
+    y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
+    y_b = upstream(T_b.reshape(n, nz))
+    bnorm = float(np.linalg.norm(y_b)) or 1.0
+    products = [0]
+
+    def apply(v):
+        """(A^-1 S v, (I - K) v)."""
+        products[0] += 1
+        if fused is not None:
+            return fused(v)
+        z = solve_with(v, zero)
+        return z.ravel(), v - (upstream(z) - y_0)
+
+    y = upstream(T_prev)  # the starting wall parts: those of the previous temperatures
+    z_y, a_y = apply(y)
+    rel = math.inf
+    for _ in range(cycles):
+        r = y_b - a_y
+        beta = float(np.linalg.norm(r))
+        rel = beta / bnorm
+        if rel <= rtol or not math.isfinite(rel):
+            break
+        V = np.empty((restart + 1, y_b.size))
+        Zs = np.empty((restart, N))
+        AV = np.empty((restart, y_b.size))
+        H = np.zeros((restart + 1, restart))
+        cs, sn = np.zeros(restart), np.zeros(restart)
+        g = np.zeros(restart + 1)
+        g[0] = beta
+        V[0] = r / beta
+        k = restart
+        for j in range(restart):
+            Zs[j], AV[j] = apply(V[j])
+            w = AV[j].copy()
+            for i in range(j + 1):
+                H[i, j] = w @ V[i]
+                w -= H[i, j] * V[i]
+            h_next = float(np.linalg.norm(w))
+            for i in range(j):  # earlier rotations on the new column
+                H[i, j], H[i + 1, j] = cs[i] * H[i, j] + sn[i] * H[i + 1, j], -sn[i] * H[i, j] + cs[i] * H[i + 1, j]
+            d = math.hypot(H[j, j], h_next)
+            cs[j], sn[j] = (H[j, j] / d, h_next / d) if d > 0.0 else (1.0, 0.0)
+            H[j, j] = d
+            g[j + 1] = -sn[j] * g[j]
+            g[j] *= cs[j]
+            if abs(g[j + 1]) <= rtol * bnorm or h_next <= 1e-300:
+                k = j + 1
+                break
+            V[j + 1] = w / h_next
+        c = solve_triangular(H[:k, :k], g[:k])
+        y = y + V[:k].T @ c
+        z_y = z_y + Zs[:k].T @ c
+        a_y = a_y + AV[:k].T @ c
+    rel = float(np.linalg.norm(y_b - a_y)) / bnorm
+    if not (rel <= max(1e-6, 100.0 * rtol) and np.all(np.isfinite(y))):
+        raise ConvergenceError(f"GMRES of the energy equation's wall coupling did not converge (relative "
+                               f"residual {rel:.3g} after {products[0]} operator products)", residual=float(rel),
+                               iterations=products[0])
+    return (T_b + z_y).reshape(n, nz)
 
 
 def gmres(matvec, b: np.ndarray, x0: np.ndarray, *, rtol: float = 1e-9, restart: int = 30, cycles: int = 4):

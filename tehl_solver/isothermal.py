@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 
 from .rheology import dowson_higginson, roelands
 
@@ -177,7 +178,7 @@ def newton_reynolds(
         rhs = np.append(np.where(cav, -Pin, -sR), -load_err)  # complementarity rows, then the load balance
         pmax = max(float(Pin.max()), 1e-12)
         residual = max(float(np.max(np.abs(np.where(cav, Pin, sR)))) / pmax, abs(load_err))
-        delta = sla.lu_solve(lu, rhs, check_finite=False)
+        delta = _lu_solve(lu, rhs)
         if not np.all(np.isfinite(delta)):
             break
         dP = delta[:m]
@@ -194,6 +195,15 @@ def newton_reynolds(
         if step < tol and lam == 1.0:
             return NewtonOutcome(P, H0, H, it, max(residual, step), True, (lu, s, cav))
     return NewtonOutcome(P, H0, H, it, residual if math.isfinite(residual) else math.inf, False, None)
+
+
+def _lu_solve(lu, rhs):
+    """``scipy.linalg.lu_solve(lu, rhs)`` by LAPACK's dgetrs directly (the same solution, without the wrapper's
+    checks, which cost as much as the solve on ~240 unknowns)."""
+    x, info = lapack.dgetrs(lu[0], lu[1], rhs)
+    if info != 0:  # pragma: no cover - dgetrs reports only illegal arguments
+        raise ValueError(f"dgetrs failed (info {info})")
+    return x
 
 
 def _reynolds_residual(grid, coeffs, P, H):

@@ -43,7 +43,7 @@ from .thermal import (
     layer_properties,
     layer_weights,
 )
-from .thermal_loop import _thermal
+from .thermal_loop import _LAST_MIXING, _thermal
 from .warm import check_initial, warm_approach, warm_pressure, warm_temperature
 
 logger = logging.getLogger(__name__)
@@ -352,6 +352,9 @@ def _solve(
         if not converged and not (robust or warm_failed):
             out, T, _, it2, residual, converged = _thermal(s, rheology, True, iso)
             iterations += it2
+        if not converged:  # an extreme point on which the robust mixing flip-flops: heavier damping, once more
+            out, T, _, it3, residual, converged = _thermal(s, rheology, True, iso, beta=_LAST_MIXING)
+            iterations += it3
         iterations += warm_its
     return _finish(s, out, T, rheology, bool(thermal), converged, iterations, residual, t_start, on_failure, nodes)
 

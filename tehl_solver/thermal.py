@@ -430,6 +430,7 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
         comp = prm.c_th * prm.rho0 / rho * flow.u * dpdx[:, None]
         fv = FVWalls(width, h, Mf, Wf, np.abs(flow.tau * flow.gamma), comp, prm.cp, prm.k_oil, dZ, prm.T0)
         wall_flux = fv.fluxes
+        linear = fv.linear_part()
     else:
         _fill_energy_band(ab, rhs, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
         coef = prm.k_oil / (2.0 * dZ * h)
@@ -438,9 +439,14 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
             return (coef * (-3.0 * T[:, 0] + 4.0 * T[:, 1] - T[:, 2]),
                     coef * (-3.0 * T[:, -1] + 4.0 * T[:, -2] - T[:, -3]))
 
+        linear = np.zeros((2, 6, n))  # the same one-sided differences as coefficients
+        for wall, layers in enumerate(((0, 1, 2), (nz - 1, nz - 2, nz - 3))):
+            linear[wall, 0], linear[wall, 1], linear[wall, 2] = -3.0 * coef, 4.0 * coef, -coef
+            linear[wall, 5, :3] = layers
+
     Moff = np.tril(M, -1) if M_upstream is None else M_upstream
     return solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, (prm.jaeger1, prm.jaeger2), Moff, prm.T0, T_prev,
-                                 krylov=walls_krylov, sweeps=sweeps, rtol=rtol)
+                                 krylov=walls_krylov, sweeps=sweeps, rtol=rtol, linear=linear)
 
 
 @lru_cache(maxsize=8)

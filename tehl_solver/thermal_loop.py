@@ -34,8 +34,9 @@ _SETTLED_NEWTON = 6
 #: convergence tolerance of the thermal iteration on the per-iteration change of h_c, the peak temperature rise
 #: and the traction (relative; default, robust)
 _TOL = (1e-4, 5e-5)
-#: Anderson mixing factors (default, robust)
+#: Anderson mixing factors (default, robust; and the last retry of a point that the robust settings do not converge)
 _MIXING = (0.5, 0.35)
+_LAST_MIXING = 0.2
 #: a default-settings iteration (from the third on) whose temperature change [K] grows by more than the factor
 #: _DIVERGE over the last one's, to more than _DIVERGE_K, is diverging: it hands over to the robust retry at once
 #: (instead of after 20 iterations; the robust settings converge those points in a few iterations)
@@ -108,13 +109,27 @@ class _Anderson:
             return x + self.beta * f
         dX = np.stack(self.dxs)  # rows: contiguous copies (stacking columns is several times slower)
         dF = np.stack(self.dfs)
-        gamma, *_ = np.linalg.lstsq(dF.T, f, rcond=1e-10)
+        gamma = _least_squares(dF, f)
         return x + self.beta * f - np.ascontiguousarray((dX + self.beta * dF).T) @ gamma
 
     def reset(self):
         self.x_last = self.f_last = None
         self.dxs.clear()
         self.dfs.clear()
+
+
+def _least_squares(dF: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Coefficients gamma of min ||f - dF^T gamma|| for the few rows of ``dF`` (Anderson's history): the normal
+    equations by the eigen-decomposition of the small Gram matrix dF dF^T, directions whose singular value is below
+    1e-6 of the largest left out (the eigenvalues' rounding, ~1e-16 of the largest, forbids a smaller cut-off).
+    A few times cheaper than an SVD of the tall matrix (``numpy.linalg.lstsq``), with the same result where the
+    history is well conditioned."""
+    lam, V = np.linalg.eigh(dF @ dF.T)
+    keep = lam > 1e-12 * lam[-1]
+    if not keep.any():
+        return np.zeros(dF.shape[0])
+    Vk = V[:, keep]
+    return Vk @ ((Vk.T @ (dF @ f)) / lam[keep])
 
 
 def _smooth(a: np.ndarray) -> np.ndarray:
@@ -126,7 +141,7 @@ def _smooth(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None):
+def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: float | None = None):
     lub, c = s.lub, s.contact
     n = s.grid.n
     nz = s.layers
@@ -137,7 +152,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None):
         lf = _eyring_log_factor(s, iso.P, iso.H, T, rheology)
     prm = _energy_parameters(s)
     P, H0 = iso.P, iso.H0
-    mixer = _Anderson(depth=6, beta=_MIXING[1] if robust else _MIXING[0])
+    mixer = _Anderson(depth=6, beta=beta if beta is not None else _MIXING[1] if robust else _MIXING[0])
     max_outer = 150 if robust else 60
     max_step = 0.15 if robust else 0.5
     prev = (math.inf, math.inf, math.inf)
