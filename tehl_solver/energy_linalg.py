@@ -85,6 +85,53 @@ def band_lu(ab, kl, ku):  # pragma: no cover - numba
 
 
 @nb.njit(cache=True, nogil=True)
+def band_lu_t(ab_t, kl, ku):  # pragma: no cover - numba
+    """:func:`band_lu` on the transposed storage ``ab_t = ab.T`` (C-contiguous, row c: column c of the band): the
+    same operations in the same order (the same factors and pivots to the last bit), each column of the band read
+    from contiguous memory. The factors are left in ``ab_t`` for :func:`band_solve_t`."""
+    n = ab_t.shape[0]
+    kv = ku + kl
+    piv = np.zeros(n, dtype=np.int64)
+    for j in range(ku + 1, min(kv, n)):
+        for i in range(kv - j, kl):
+            ab_t[j, i] = 0.0
+    ju = 0
+    info = 0
+    for j in range(n):
+        if j + kv < n:
+            for i in range(kl):
+                ab_t[j + kv, i] = 0.0
+        km = min(kl, n - j - 1)
+        jp = 0
+        best = abs(ab_t[j, kv])
+        for i in range(1, km + 1):
+            v = abs(ab_t[j, kv + i])
+            if v > best:
+                best = v
+                jp = i
+        piv[j] = jp + j
+        if ab_t[j, kv + jp] != 0.0:
+            ju = max(ju, min(j + ku + jp, n - 1))
+            if jp != 0:
+                for c in range(j, ju + 1):
+                    a = ab_t[c, kv + jp + j - c]
+                    ab_t[c, kv + jp + j - c] = ab_t[c, kv + j - c]
+                    ab_t[c, kv + j - c] = a
+            if km > 0:
+                inv = 1.0 / ab_t[j, kv]
+                for i in range(1, km + 1):
+                    ab_t[j, kv + i] *= inv
+                for c in range(j + 1, ju + 1):
+                    f = ab_t[c, kv + j - c]
+                    if f != 0.0:
+                        for i in range(1, km + 1):
+                            ab_t[c, kv + i + j - c] -= ab_t[j, kv + i] * f
+        elif info == 0:
+            info = j + 1
+    return piv, info
+
+
+@nb.njit(cache=True, nogil=True)
 def band_solve(lu, kl, ku, piv, b):  # pragma: no cover - numba
     """Solution of A x = b from the factors of :func:`band_lu` (LAPACK's dgbtrs, no transpose, one right-hand
     side)."""
@@ -141,11 +188,7 @@ def band_solve_t(lu_t, kl, ku, piv, b):  # pragma: no cover - numba
 @nb.njit(cache=True, nogil=True)
 def wall_operator(lu_t, kl, ku, piv, scale, nz, v, lin, Moff, jae1, jae2):  # pragma: no cover - numba
     """One product of the wall coupling in one compiled pass: z = A^-1 S v (the band solve of the wall parts ``v``,
-    2n values, added to the wall rows) and (I - K) v with K v = jae M_up q_lin(z).
-
-    ``lin`` (shape (2, 6, n)) holds for each wall the linear part of its heat flux, q_lin = a_w T_w + a_n T_n +
-    a_n2 T_n2 + a_up T_w(i-1) + a_dn T_w(i+1) (rows a_w, a_n, a_n2, a_up, a_dn and the layers kw, kn, kn2 in
-    row 5, entries 0-2); ``Moff`` is the strictly lower part of the moving-heat-source matrix."""
+    2n values, added to the wall rows) and (I - K) v with K v = jae M_up q_lin(z) (:func:`wall_upstream`)."""
     n = v.size // 2
     N = n * nz
     b = np.zeros(N)
@@ -155,7 +198,19 @@ def wall_operator(lu_t, kl, ku, piv, scale, nz, v, lin, Moff, jae1, jae2):  # pr
     for r in range(N):
         b[r] *= scale[r]
     z = band_solve_t(lu_t, kl, ku, piv, b)
-    out = v.copy()
+    return z, v - wall_upstream(z, nz, lin, Moff, jae1, jae2)
+
+
+@nb.njit(cache=True, nogil=True)
+def wall_upstream(z, nz, lin, Moff, jae1, jae2):  # pragma: no cover - numba
+    """The linear part of the walls' upstream heat-source terms, jae_w M_up q_lin,w(z), of the temperatures ``z``
+    (flat, n * nz) [K]: 2n values, wall 1 first.
+
+    ``lin`` (shape (2, 6, n)) holds for each wall the linear part of its heat flux, q_lin = a_w T_w + a_n T_n +
+    a_n2 T_n2 + a_up T_w(i-1) + a_dn T_w(i+1) (rows a_w, a_n, a_n2, a_up, a_dn and the layers kw, kn, kn2 in
+    row 5, entries 0-2); ``Moff`` is the strictly lower part of the moving-heat-source matrix."""
+    n = lin.shape[2]
+    out = np.empty(2 * n)
     q = np.empty(n)
     for w in range(2):
         kw, kn, kn2 = int(lin[w, 5, 0]), int(lin[w, 5, 1]), int(lin[w, 5, 2])
@@ -171,8 +226,8 @@ def wall_operator(lu_t, kl, ku, piv, scale, nz, v, lin, Moff, jae1, jae2):  # pr
             acc = 0.0
             for j in range(i):
                 acc += Moff[i, j] * q[j]
-            out[w * n + i] -= jae * acc
-    return z, out
+            out[w * n + i] = jae * acc
+    return out
 
 
 def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, *, krylov=True, sweeps=6,
@@ -195,15 +250,14 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     N = rhs.size
     nz = N // n
     scale = equilibrate_rows(ab, kl, ku)
-    lu_band = ab
-    piv, info = band_lu(lu_band, kl, ku)
+    lu_t = np.ascontiguousarray(ab.T)  # row j: column j of the band (contiguous for the factorisation and solves)
+    piv, info = band_lu_t(lu_t, kl, ku)
     if info != 0:
         raise ConvergenceError(f"the energy equation's linear system is singular (LAPACK dgbtrf info {info})",
                                residual=math.nan, iterations=0)
     base = rhs.ravel().copy()
     base[0::nz] += T0
     base[nz - 1 :: nz] += T0
-    lu_t = np.ascontiguousarray(lu_band.T)  # row j: column j of the factors (contiguous for the solves)
 
     def solve_with(y, b0):
         b = b0.copy()
@@ -220,10 +274,14 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
         fused = None
         if linear is not None:
             Mc = np.ascontiguousarray(Moff)
+            j1, j2 = float(jae[0]), float(jae[1])
+            y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
+
+            def upstream(T):  # noqa: F811 - the same terms, compiled
+                return y_0 + wall_upstream(np.ascontiguousarray(T).ravel(), nz, linear, Mc, j1, j2)
 
             def fused(v):
-                z, av = wall_operator(lu_t, kl, ku, piv, scale, nz, v, linear, Mc, float(jae[0]), float(jae[1]))
-                return z, av
+                return wall_operator(lu_t, kl, ku, piv, scale, nz, v, linear, Mc, j1, j2)
         return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol, fused)
     T = T_prev
     for _ in range(sweeps):

@@ -209,16 +209,30 @@ def _lu_solve(lu, rhs):
 def _reynolds_residual(grid, coeffs, P, H):
     """The coefficients ``coeffs(P)``, face conductances g = eps_{i+1/2} / dX, face gradients G = dP/dX and the
     finite-volume Reynolds residual R_i at the interior nodes (module docstring)."""
-    sp = grid.spacing
     A, dA, B, dB = coeffs(P)
-    eps = H**3 * A
-    C = H * B
-    g = 0.5 * (eps[1:] + eps[:-1]) / sp  # face conductances
-    G = np.diff(P) / sp  # face pressure gradients
-    Cm2 = np.concatenate(([0.0], C[:-3]))
-    Rres = (g[1:] * G[1:] * sp[1:] - g[:-1] * G[:-1] * sp[:-1]) - (grid.w0 * C[1:-1] + grid.w1 * C[:-2]
-                                                                    + grid.w2 * Cm2)
+    g, G, Rres = _residual_terms(H, A, B, P, grid.spacing, grid.w0, grid.w1, grid.w2)
     return (A, dA, B, dB), g, G, Rres
+
+
+@nb.njit(cache=True, nogil=True)
+def _residual_terms(H, A, B, P, sp, w0, w1, w2):  # pragma: no cover - numba
+    """Face conductances g = (eps_i + eps_{i+1}) / (2 dX) with eps = H^3 A, face gradients G = dP/dX and the
+    residual R_i = g_{i+1/2} G_{i+1/2} dX - g_{i-1/2} G_{i-1/2} dX - (w0 C_i + w1 C_{i-1} + w2 C_{i-2}) with
+    C = H B at the interior nodes (module docstring), in one pass."""
+    n = H.size
+    g = np.empty(n - 1)
+    G = np.empty(n - 1)
+    for f in range(n - 1):
+        e0 = H[f] ** 3 * A[f]
+        e1 = H[f + 1] ** 3 * A[f + 1]
+        g[f] = 0.5 * (e1 + e0) / sp[f]
+        G[f] = (P[f + 1] - P[f]) / sp[f]
+    R = np.empty(n - 2)
+    for r in range(n - 2):
+        c2 = H[r - 1] * B[r - 1] if r >= 1 else 0.0
+        R[r] = (g[r + 1] * G[r + 1] * sp[r + 1] - g[r] * G[r] * sp[r]) - (
+            w0[r] * (H[r + 1] * B[r + 1]) + w1[r] * (H[r] * B[r]) + w2[r] * c2)
+    return g, G, R
 
 
 def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):

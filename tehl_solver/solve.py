@@ -57,7 +57,7 @@ ON_FAILURE = ("raise", "warn", "nan")
 #: layers across the film (nodes, both surfaces included)
 N_LAYERS = 9
 #: tolerance of the isothermal Newton solve that starts a thermal solve (only a starting point)
-_PRESOLVE_TOL = 1e-5
+_PRESOLVE_TOL = 1e-3
 #: start that solve from the isothermal solution on a coarse grid (:func:`tehl_solver.problem._coarse_start`)
 _COARSE = True
 
