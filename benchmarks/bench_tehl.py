@@ -1,7 +1,7 @@
 """Benchmark of the TEHL oracle: wall time per solve before/after, on a Latin hypercube of the gear envelope.
 
-Run: ``.venv/bin/python benchmarks/bench_tehl.py [--points 60] [--seed S] [--baseline-rev REV] [--no-baseline]
-[--thermal-only] [--repeats 3] [--scheme conservative|advective] [--clock cpu|wall]``.
+Run: ``.venv/bin/python benchmarks/bench_tehl.py [--points 60] [--seed S] [--baseline-rev REV[,REV2...]]
+[--no-baseline] [--thermal-only] [--repeats 3] [--scheme conservative|advective] [--clock cpu|wall]``.
 
 Operating points: a Latin hypercube (scipy.stats.qmc) of the gear envelope, log-uniform R 2-60 mm,
 u_e 0.5-25 m/s, w 1e4-6e5 N/m and uniform srr -1.5..1.5, default grid, Eyring rheology, default oil and steel.
@@ -16,11 +16,13 @@ baseline measured on the same points in the same run.
 Three ways are timed point by point in the same process and interleaved (each the median of ``--repeats``
 solves), so that the shared machine's noise
 hits them alike: the baseline (the ``tehl_solver`` package of git revision ``--baseline-rev``, exported with
-``git archive`` into a temporary folder and imported as ``tehl_solver_base``; cold starts), the current code
+``git archive`` into a temporary folder, the snapshot a git worktree of that revision would hold, and imported
+as ``tehl_solver_base_<rev>``; cold starts; a comma-separated list times several baselines, the first is the
+reference of the ratios), the current code
 with cold starts, and the current code warm-started from the nearest solved neighbour in the order of
 :func:`tehl_solver.batch.neighbour_order` (what :func:`tehl_solver.solve_many` does). The table gives median,
 95th percentile and maximum time per solve (``--clock``), failures, and the largest relative change of h_c,
-h_min, friction and the peak oil temperature rise against the baseline. One core: NUMBA_NUM_THREADS =
+h_min, friction, p_max and the peak oil temperature rise against the baseline. One core: NUMBA_NUM_THREADS =
 OMP_NUM_THREADS = 1 and one BLAS thread (set before numpy is imported).
 """
 
@@ -49,8 +51,8 @@ from scipy.stats import qmc  # noqa: E402
 import tehl_solver  # noqa: E402
 from tehl_solver.batch import neighbour_order  # noqa: E402
 
-#: the oracle of main before the speed work on the thermal iteration
-BASELINE_REV = "43bb6a8"
+#: the oracle of main before this round of speed work (60c910b); 43bb6a8 is main before the first round
+BASELINE_REV = "60c910b"
 ROOT = Path(__file__).resolve().parents[1]
 _LO = np.log([2e-3, 0.5, 1e4])
 _HI = np.log([6e-2, 25.0, 6e5])
@@ -65,15 +67,17 @@ def envelope_points(n: int, seed: int, contact_cls=tehl_solver.Contact) -> list:
 
 
 def import_baseline(rev: str, folder: Path):
-    """Export ``tehl_solver`` of git revision ``rev`` into ``folder`` and import it as ``tehl_solver_base``."""
-    archive = folder / "base.tar"
+    """Export ``tehl_solver`` of git revision ``rev`` into ``folder`` and import it as ``tehl_solver_base_<rev>``
+    (its relative imports keep it apart from the current package and from other baselines)."""
+    name = f"tehl_solver_base_{rev}"
+    archive = folder / f"{name}.tar"
     with archive.open("wb") as fh:
         subprocess.run(["git", "-C", str(ROOT), "archive", rev, "tehl_solver"], stdout=fh, check=True)
     with tarfile.open(archive) as tar:
-        tar.extractall(folder, filter="data")
-    (folder / "tehl_solver").rename(folder / "tehl_solver_base")
-    sys.path.insert(0, str(folder))
-    return importlib.import_module("tehl_solver_base")
+        tar.extractall(folder / name, filter="data")
+    (folder / name / "tehl_solver").rename(folder / name / name)
+    sys.path.insert(0, str(folder / name))
+    return importlib.import_module(name)
 
 
 #: the clock of the timings: wall time, or the process's CPU time (the work done on one core, less sensitive
@@ -108,21 +112,21 @@ def _repeated(repeats: int, fn, *args, **kwargs):
     return r, float(np.median(ts))
 
 
-def run(points, base, thermal: bool, repeats: int = 1):
-    """Time the three ways point by point (each the median of ``repeats`` solves, the ways interleaved);
-    returns ({name: (times [s], results)}, LU times [s])."""
+def run(points, bases: dict, thermal: bool, repeats: int = 1):
+    """Time the ways point by point (each the median of ``repeats`` solves, the ways interleaved): each baseline
+    of ``bases`` ({name: module}), the current code cold and warm; returns ({name: (times [s], results)}, LU
+    times [s])."""
     order, parent = neighbour_order(points)
-    names = (["baseline"] if base is not None else []) + ["cold", "warm"]
+    names = list(bases) + ["cold", "warm"]
     times = {k: np.zeros(len(points)) for k in names}
     res = {k: [None] * len(points) for k in names}
     lu = np.zeros(len(points))
     for j, i in enumerate(order):
         c = points[i]
         lu[i] = lu_time()
-        if base is not None:
+        for name, base in bases.items():
             cb = base.Contact(R=c.R, u_e=c.u_e, srr=c.srr, w=c.w, T0=c.T0)
-            res["baseline"][i], times["baseline"][i] = _repeated(repeats, base.solve, cb, thermal=thermal,
-                                                                 on_failure="nan")
+            res[name][i], times[name][i] = _repeated(repeats, base.solve, cb, thermal=thermal, on_failure="nan")
         res["cold"][i], times["cold"][i] = _repeated(repeats, tehl_solver.solve, c, thermal=thermal,
                                                      on_failure="nan")
         p = parent[j]
@@ -145,7 +149,7 @@ def _change(results, ref, name: str) -> float:
 def table(label: str, runs: dict, lu: np.ndarray) -> str:
     """Median, p95 and max per solve in ms and LU units, their ratios to the baseline, failures, and the largest
     relative output changes against the baseline."""
-    ref_name = "baseline" if "baseline" in runs else "cold"
+    ref_name = next(iter(runs))  # the first baseline, or the current code's cold starts without one
     ref = runs[ref_name][1]
     unit = float(np.median(lu))
     t_ref = runs[ref_name][0]
@@ -153,9 +157,9 @@ def table(label: str, runs: dict, lu: np.ndarray) -> str:
     lines = [
         f"{label}: {len(ref)} points; machine unit 1 LU = {unit * 1e3:.3f} ms (median of {lu.size} x 5, "
         f"242 x 242 lu_factor, range {lu.min() * 1e3:.3f}-{lu.max() * 1e3:.3f} ms)",
-        f"{'':>10} {'median':>16} {'p95':>16} {'max':>16} {'p95/med':>8} {'max/med':>8} {'vs ' + ref_name:>17} "
-        f"{'fails':>5} {'d h_c':>8} {'d h_min':>8} {'d fric':>8} {'d dT_oil':>8}",
-        f"{'':>10} {'ms':>7} {'LU':>8} {'ms':>7} {'LU':>8} {'ms':>7} {'LU':>8} {'':>8} {'':>8} "
+        f"{'':>14} {'median':>16} {'p95':>16} {'max':>16} {'p95/med':>8} {'max/med':>8} {'vs ' + ref_name:>17} "
+        f"{'fails':>5} {'d h_c':>8} {'d h_min':>8} {'d fric':>8} {'d p_max':>8} {'d dT_oil':>8}",
+        f"{'':>14} {'ms':>7} {'LU':>8} {'ms':>7} {'LU':>8} {'ms':>7} {'LU':>8} {'':>8} {'':>8} "
         f"{'med/p95/max':>17}",
     ]
     for name, (t, res) in runs.items():
@@ -164,8 +168,9 @@ def table(label: str, runs: dict, lu: np.ndarray) -> str:
         fails = sum(not r.converged for r in res)
         cells = " ".join(f"{v * 1e3:7.1f} {v / unit:8.1f}" for v in st)
         lines.append(
-            f"{name:>10} {cells} {st[1] / st[0]:8.2f} {st[2] / st[0]:8.2f} {ratio:>17} {fails:5d} "
+            f"{name:>14} {cells} {st[1] / st[0]:8.2f} {st[2] / st[0]:8.2f} {ratio:>17} {fails:5d} "
             f"{_change(res, ref, 'h_c'):8.1e} {_change(res, ref, 'h_min'):8.1e} {_change(res, ref, 'friction'):8.1e} "
+            f"{_change(res, ref, 'p_max'):8.1e} "
             f"{_change(res, ref, 'dT_oil_max'):8.1e}"
         )
     lines.append(f"(d: largest change against {ref_name}, relative; dT_oil relative to (rise + 1 K), friction to "
@@ -177,7 +182,8 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=60)
     parser.add_argument("--seed", type=int, default=None, help="design seed (default: drawn afresh and printed)")
-    parser.add_argument("--baseline-rev", default=BASELINE_REV)
+    parser.add_argument("--baseline-rev", default=BASELINE_REV,
+                        help="git revision(s) of the baseline, comma-separated (the first is the ratios' reference)")
     parser.add_argument("--no-baseline", action="store_true", help="time only the current code (cold, warm)")
     parser.add_argument("--isothermal-only", action="store_true")
     parser.add_argument("--thermal-only", action="store_true")
@@ -197,13 +203,14 @@ def main(argv=None) -> None:
           f"{'none' if args.no_baseline else args.baseline_rev}")
     points = envelope_points(args.points, seed)
     with tempfile.TemporaryDirectory() as tmp:
-        base = None if args.no_baseline else import_baseline(args.baseline_rev, Path(tmp))
-        for mod in ([base] if base is not None else []) + [tehl_solver]:  # grids, compilation, caches
+        revs = [] if args.no_baseline else [r.strip() for r in args.baseline_rev.split(",") if r.strip()]
+        bases = {f"base {rev}": import_baseline(rev, Path(tmp)) for rev in revs}
+        for mod in [*bases.values(), tehl_solver]:  # grids, compilation, caches
             mod.solve(mod.Contact(R=0.01, u_e=5.0, srr=0.5, w=1e5))
         if not args.thermal_only:
-            print(table("isothermal", *run(points, base, thermal=False, repeats=args.repeats)), flush=True)
+            print(table("isothermal", *run(points, bases, thermal=False, repeats=args.repeats)), flush=True)
         if not args.isothermal_only:
-            print(table("thermal (Eyring)", *run(points, base, thermal=True, repeats=args.repeats)), flush=True)
+            print(table("thermal (Eyring)", *run(points, bases, thermal=True, repeats=args.repeats)), flush=True)
 
 
 if __name__ == "__main__":
