@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 
 from .rheology import dowson_higginson, roelands
 
@@ -177,7 +178,7 @@ def newton_reynolds(
         rhs = np.append(np.where(cav, -Pin, -sR), -load_err)  # complementarity rows, then the load balance
         pmax = max(float(Pin.max()), 1e-12)
         residual = max(float(np.max(np.abs(np.where(cav, Pin, sR)))) / pmax, abs(load_err))
-        delta = sla.lu_solve(lu, rhs, check_finite=False)
+        delta = _lu_solve(lu, rhs)
         if not np.all(np.isfinite(delta)):
             break
         dP = delta[:m]
@@ -196,19 +197,42 @@ def newton_reynolds(
     return NewtonOutcome(P, H0, H, it, residual if math.isfinite(residual) else math.inf, False, None)
 
 
+def _lu_solve(lu, rhs):
+    """``scipy.linalg.lu_solve(lu, rhs)`` by LAPACK's dgetrs directly (the same solution, without the wrapper's
+    checks, which cost as much as the solve on ~240 unknowns)."""
+    x, info = lapack.dgetrs(lu[0], lu[1], rhs)
+    if info != 0:  # pragma: no cover - dgetrs reports only illegal arguments
+        raise ValueError(f"dgetrs failed (info {info})")
+    return x
+
+
 def _reynolds_residual(grid, coeffs, P, H):
     """The coefficients ``coeffs(P)``, face conductances g = eps_{i+1/2} / dX, face gradients G = dP/dX and the
     finite-volume Reynolds residual R_i at the interior nodes (module docstring)."""
-    sp = grid.spacing
     A, dA, B, dB = coeffs(P)
-    eps = H**3 * A
-    C = H * B
-    g = 0.5 * (eps[1:] + eps[:-1]) / sp  # face conductances
-    G = np.diff(P) / sp  # face pressure gradients
-    Cm2 = np.concatenate(([0.0], C[:-3]))
-    Rres = (g[1:] * G[1:] * sp[1:] - g[:-1] * G[:-1] * sp[:-1]) - (grid.w0 * C[1:-1] + grid.w1 * C[:-2]
-                                                                    + grid.w2 * Cm2)
+    g, G, Rres = _residual_terms(H, A, B, P, grid.spacing, grid.w0, grid.w1, grid.w2)
     return (A, dA, B, dB), g, G, Rres
+
+
+@nb.njit(cache=True, nogil=True)
+def _residual_terms(H, A, B, P, sp, w0, w1, w2):  # pragma: no cover - numba
+    """Face conductances g = (eps_i + eps_{i+1}) / (2 dX) with eps = H^3 A, face gradients G = dP/dX and the
+    residual R_i = g_{i+1/2} G_{i+1/2} dX - g_{i-1/2} G_{i-1/2} dX - (w0 C_i + w1 C_{i-1} + w2 C_{i-2}) with
+    C = H B at the interior nodes (module docstring), in one pass."""
+    n = H.size
+    g = np.empty(n - 1)
+    G = np.empty(n - 1)
+    for f in range(n - 1):
+        e0 = H[f] ** 3 * A[f]
+        e1 = H[f + 1] ** 3 * A[f + 1]
+        g[f] = 0.5 * (e1 + e0) / sp[f]
+        G[f] = (P[f + 1] - P[f]) / sp[f]
+    R = np.empty(n - 2)
+    for r in range(n - 2):
+        c2 = H[r - 1] * B[r - 1] if r >= 1 else 0.0
+        R[r] = (g[r + 1] * G[r + 1] * sp[r + 1] - g[r] * G[r] * sp[r]) - (
+            w0[r] * (H[r + 1] * B[r + 1]) + w1[r] * (H[r] * B[r]) + w2[r] * c2)
+    return g, G, R
 
 
 def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):

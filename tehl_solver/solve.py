@@ -12,7 +12,8 @@ pure function of its arguments (deterministic, picklable arguments and result), 
 processes.
 
 Robustness: a point whose default solve fails (or whose thermal iteration stagnates) is retried automatically
-with the robust settings; a caller may retry with ``grid="fine"`` (481 nodes) and/or ``robust=True``.
+with the robust settings, and a point that these leave unconverged once more with heavier mixing (0.2); a caller
+may retry with ``grid="fine"`` (481 nodes) and/or ``robust=True``.
 
 Thermal iteration: Newton pressure solve (a few chord steps) -> flow across the film (Eyring wall stress,
 velocity, effective viscosity) -> energy equation -> Anderson mixing of the temperatures and Eyring factors,
@@ -43,7 +44,7 @@ from .thermal import (
     layer_properties,
     layer_weights,
 )
-from .thermal_loop import _thermal
+from .thermal_loop import _LAST_MIXING, _thermal
 from .warm import check_initial, warm_approach, warm_pressure, warm_temperature
 
 logger = logging.getLogger(__name__)
@@ -57,7 +58,7 @@ ON_FAILURE = ("raise", "warn", "nan")
 #: layers across the film (nodes, both surfaces included)
 N_LAYERS = 9
 #: tolerance of the isothermal Newton solve that starts a thermal solve (only a starting point)
-_PRESOLVE_TOL = 1e-5
+_PRESOLVE_TOL = 1e-3
 #: start that solve from the isothermal solution on a coarse grid (:func:`tehl_solver.problem._coarse_start`)
 _COARSE = True
 
@@ -256,7 +257,7 @@ def solve(
     robust : bool
         Retry settings from the start (slower): small Newton steps, more damped Anderson mixing, more thermal
         iterations and the exact (dense) moving-heat-source coupling of the walls. A default solve that fails
-        or stagnates already retries this way by itself before it reports failure.
+        or stagnates already retries this way by itself (and then with mixing 0.2) before it reports failure.
     initial : TEHLResult, optional
         Converged solution of a neighbouring operating point (same lubricant and solids) to start from (warm
         start, :mod:`tehl_solver.warm`): its pressure, film and temperatures in Hertz units replace the dry
@@ -352,6 +353,9 @@ def _solve(
         if not converged and not (robust or warm_failed):
             out, T, _, it2, residual, converged = _thermal(s, rheology, True, iso)
             iterations += it2
+        if not converged:  # an extreme point on which the robust mixing flip-flops: heavier damping, once more
+            out, T, _, it3, residual, converged = _thermal(s, rheology, True, iso, beta=_LAST_MIXING)
+            iterations += it3
         iterations += warm_its
     return _finish(s, out, T, rheology, bool(thermal), converged, iterations, residual, t_start, on_failure, nodes)
 
