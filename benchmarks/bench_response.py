@@ -29,7 +29,8 @@ from dynamics.integrate import run_kernel  # noqa: E402
 from dynamics.lubrication import TabulatedLubrication  # noqa: E402
 from dynamics.periodic import shoot, sweep  # noqa: E402
 from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period  # noqa: E402
-from studies.response import frequency_response  # noqa: E402
+from studies.response import SWEEP_OPTIONS, frequency_response  # noqa: E402
+
 
 
 def lu_reference() -> float:
@@ -66,30 +67,57 @@ def marched_sweep(sf: SpeedFlow, grid, tol: float, max_periods: int = 20000):
     return ends, periods
 
 
+def fast_sweep(sf: SpeedFlow, grid, ref_state, tol: float = 1e-9, **options):
+    """The run-up by shooting as studies.response runs it: monodromy from the variational equations, Newton from
+    the last orbit and its monodromy, no march at the first speed."""
+    return sweep(sf, ref_state, grid, sf.reference.scale, batched=True, tol=tol, jacobian=sf.tangent,
+                 **{**SWEEP_OPTIONS, **options})
+
+
 def bench(args) -> dict:
     gb = load_gearbox(args.gearbox)
     grid = np.linspace(args.speed_from, args.speed_to, args.speeds)
     steps = steps_per_period(gb, grid[0], args.torque)
     ref = gear_flow(gb, grid[0], args.torque, steps=steps)
     sf = SpeedFlow(gb, args.torque, ref)
-    for n in grid:  # build every speed's flow once, outside the timings (both methods share them)
+    for n in grid:  # build every speed's flow once, outside the timings (all methods share them)
         sf.at(n)
     sf.at(grid[0])(ref.x_static)  # compile
-    rows = {"lu_242_s": lu_reference(), "speeds": int(args.speeds), "steps_per_period": steps}
-    t_shoot, t_march, errors = [], [], []
-    for _ in range(args.repeats):  # interleaved
+    sf.tangent(ref.x_static, grid[0])
+    rows = {"lu_242_s": lu_reference(), "speeds": int(args.speeds), "steps_per_period": steps,
+            "n_state": int(ref.x_static.size)}
+    # the reference: the run-up's orbits to a tight tolerance, monodromy at each orbit (outside the timings)
+    exact = fast_sweep(sf, grid, ref.x_static, tol=1e-12, reuse_distance=0.0, max_iter=25)
+    t_fast, t_fd, t_march = [], [], []
+    for k in range(args.repeats):  # interleaved
         t = time.perf_counter()
-        up = sweep(sf, ref.x_static, grid, ref.scale, batched=True)
-        t_shoot.append(time.perf_counter() - t)
+        up = fast_sweep(sf, grid, ref.x_static)
+        t_fast.append(time.perf_counter() - t)
+        if k == 0 and not args.no_fd:  # the finite-difference shooting of the last session, once
+            t = time.perf_counter()
+            fd = sweep(sf, ref.x_static, grid, ref.scale, batched=True)
+            t_fd.append(time.perf_counter() - t)
         t = time.perf_counter()
         ends, periods = marched_sweep(sf, grid, args.march_tol)
         t_march.append(time.perf_counter() - t)
-        errors = [force_error(sf.at(n), e, o.state) for n, e, o in zip(grid, ends, up.orbits, strict=True)]
-    rows.update({"shooting_sweep_s": float(np.median(t_shoot)), "marched_sweep_s": float(np.median(t_march)),
-                 "ratio_march_over_shooting": float(np.median(t_march) / np.median(t_shoot)),
-                 "shooting_flows": up.flows, "march_periods": int(np.sum(periods)),
-                 "march_tol": args.march_tol, "march_max_force_error": float(max(errors)),
-                 "shooting_all_stable": bool(up.stable.all())})
+    march_err = [force_error(sf.at(n), e, o.state) for n, e, o in zip(grid, ends, exact.orbits, strict=True)]
+    # the shooting's own error against an independent Newton path (finite-difference monodromy), where run
+    other = fd if t_fd else exact
+    shoot_err = [force_error(sf.at(n), o.state, r.state) for n, o, r in zip(grid, up.orbits, other.orbits,
+                                                                              strict=True)]
+    rows.update({"shooting_sweep_s": float(np.median(t_fast)), "marched_sweep_s": float(np.median(t_march)),
+                 "ratio_march_over_shooting": float(np.median(t_march) / np.median(t_fast)),
+                 "shooting_flows": up.flows, "shooting_tangent_monodromies": up.tangents,
+                 "shooting_jump_speeds_rpm": [float(grid[i]) for i in up.jumps],
+                 "shooting_max_force_error_against_fd_shooting": float(max(shoot_err)), "march_periods": int(np.sum(periods)),
+                 "march_tol": args.march_tol, "march_max_force_error": float(max(march_err)),
+                 "shooting_all_stable": bool(up.stable.all()),
+                 "max_spectral_radius_difference_to_reference": float(np.max(np.abs(
+                     np.array([o.spectral_radius for o in up.orbits])
+                     - np.array([o.spectral_radius for o in exact.orbits]))))})
+    if t_fd:
+        rows.update({"fd_shooting_sweep_s": t_fd[0], "fd_shooting_flows": fd.flows,
+                     "ratio_fd_over_shooting": t_fd[0] / float(np.median(t_fast))})
     if args.no_continuation:
         return rows
     t = time.perf_counter()
@@ -131,7 +159,10 @@ def main() -> None:
     ap.add_argument("--to", dest="speed_to", type=float, default=6000.0)
     ap.add_argument("--torque", type=float, default=100.0)
     ap.add_argument("--repeats", type=int, default=1)
-    ap.add_argument("--march-tol", type=float, default=1e-8)
+    ap.add_argument("--march-tol", type=float, default=5e-7,
+                    help="the march stops when one period changes the scaled state by less (5e-7: max force error "
+                         "about 5e-7 of the force scale, the largest that stays below 1e-6)")
+    ap.add_argument("--no-fd", action="store_true", help="skip the finite-difference shooting sweep")
     ap.add_argument("--gearbox", default=None, help="gearbox TOML (default: the embedded default)")
     ap.add_argument("--no-continuation", action="store_true")
     ap.add_argument("--check", action="store_true")

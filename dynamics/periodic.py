@@ -69,6 +69,7 @@ class PeriodicOrbit:
     iterations: int  #: Newton iterations
     flows: int  #: flow evaluations spent (one per state, batched or not)
     monodromy: np.ndarray | None = field(default=None, repr=False)  #: M at the orbit (finite differences)
+    tangents: int = 0  #: monodromies from a ``jacobian`` (the variational equations) spent
 
     @property
     def stable(self) -> bool:
@@ -85,7 +86,7 @@ class _Counter:
     """The flow, called one state at a time or batched, with a count of the states it advanced."""
 
     def __init__(self, flow: Callable, batched: bool):
-        self.flow, self.batched, self.count = flow, batched, 0
+        self.flow, self.batched, self.count, self.tangents = flow, batched, 0, 0
 
     def __call__(self, x: np.ndarray, p: float) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -149,7 +150,8 @@ def floquet_multipliers(M: np.ndarray) -> np.ndarray:
 
 
 def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: int = 25, batched: bool = False,
-          central: bool = False, with_monodromy: bool = True, monodromy_guess=None) -> PeriodicOrbit:
+          central: bool = False, with_monodromy: bool = True, monodromy_guess=None, jacobian: Callable | None = None,
+          reuse_distance: float = 0.0, contraction: float = 0.3) -> PeriodicOrbit:
     """Periodic orbit near x0 by damped Newton shooting on r(x) = flow(x, p) - x.
 
     Each iteration solves ``(M - I) dx = -r`` with M by finite differences (:func:`monodromy`) and halves the step
@@ -171,6 +173,15 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
     monodromy_guess : ndarray, optional
         An M to start from (e.g. the last orbit's in a sweep): Newton then runs on it with Broyden's updates and
         takes a finite-difference M only where a step reduces the residual by less than 0.3.
+    jacobian : callable, optional
+        ``jacobian(x, p) -> (flow(x, p), M)``: the monodromy from another source (e.g. the variational equations,
+        :mod:`dynamics.variational`), used wherever a finite-difference M would be taken.
+    reuse_distance : float
+        The last M computed (and its Broyden updates) is kept as the orbit's monodromy when it was computed at a
+        state within this scaled max-norm distance of the orbit (0: only at the orbit itself, as before).
+    contraction : float
+        A step with a guessed or updated M must reduce the scaled residual below this fraction of the last, else
+        a fresh M is taken there (lower it where a fresh M is cheap, as from ``jacobian``).
 
     Raises
     ------
@@ -178,7 +189,7 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
         No convergence within ``max_iter`` iterations, or a singular M - I (names the residual and iterations).
     """
     fl = flow if isinstance(flow, _Counter) else _Counter(flow, batched)
-    start = fl.count
+    start, start_tangents = fl.count, fl.tangents
     x = np.array(x0, dtype=float)
     s = _check_scale(scale, x.size)
     if not (tol > 0 and max_iter >= 1):
@@ -188,24 +199,36 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
     res = float(np.max(np.abs(r / s)))
     M = None if monodromy_guess is None else np.array(monodromy_guess, dtype=float)
     fresh = False  # M is a finite-difference monodromy at the current x (not a guess or a Broyden update)
+    x_m = None  # where M was last computed
+
+    def fresh_m():
+        nonlocal x_m
+        x_m = x.copy()
+        if jacobian is None:
+            return _monodromy(fl, x, p, s, x1, central)
+        fl.tangents += 1
+        return np.asarray(jacobian(x, p)[1], dtype=float)
+
     for it in range(max_iter + 1):
         if res <= tol:
-            if (with_monodromy and not fresh) or M is None:
-                M = _monodromy(fl, x, p, s, x1, central)
-            return PeriodicOrbit(x, float(p), floquet_multipliers(M), res, it, fl.count - start, M)
+            near = x_m is not None and float(np.max(np.abs((x - x_m) / s))) <= reuse_distance
+            if (with_monodromy and not fresh and not near) or M is None:
+                M = fresh_m()
+            return PeriodicOrbit(x, float(p), floquet_multipliers(M), res, it, fl.count - start, M,
+                                 fl.tangents - start_tangents)
         if it == max_iter:
             break
         if M is None:
-            M, fresh = _monodromy(fl, x, p, s, x1, central), True
+            M, fresh = fresh_m(), True
         try:
             dx = np.linalg.solve(M - np.eye(x.size), -r)
         except np.linalg.LinAlgError as exc:
             raise ShootingError(f"shooting: M - I is singular at iteration {it} (residual {res:.3g}); a multiplier "
                                 f"is at +1 (a fold): use continuation", res, it) from exc
         xn, x1n, rn, resn = _line_search(fl, p, s, x, dx, res)
-        if not fresh and not resn < 0.3 * res:
+        if not fresh and not resn < contraction * res:
             # the guessed (or updated) M did not contract well enough: a finite-difference M here, and retry
-            M, fresh = _monodromy(fl, x, p, s, x1, central), True
+            M, fresh = fresh_m(), True
             continue
         if not fresh:  # Broyden's rank-one update of M - I with the step taken (Dennis and Schnabel 1996, 8.1)
             step = xn - x
@@ -264,6 +287,7 @@ class Branch:
     #: ``sweep`` only: indices where the followed orbit was lost and the state jumped to another attractor
     jumps: tuple[int, ...] = ()
     flows: int = 0  #: flow evaluations spent in all
+    tangents: int = 0  #: monodromies from a ``jacobian`` spent in all
 
     @property
     def parameters(self) -> np.ndarray:
@@ -431,7 +455,9 @@ def _settle(fl, x, p, s, tol, max_periods):
 
 
 def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, max_settle: int = 2000,
-          tol: float = 1e-9, batched: bool = False, jump_ratio: float | None = None, band: float = 1e-3) -> Branch:
+          tol: float = 1e-9, batched: bool = False, jump_ratio: float | None = None, band: float = 1e-3,
+          jacobian: Callable | None = None, secant: bool = False, reuse_distance: float = 0.0,
+          contraction: float = 0.3, max_iter: int = 25, settle_start: bool = True) -> Branch:
     """Emulate a slow run-up or run-down: at each parameter, the steady state reached from the last one's orbit.
 
     At each parameter, Newton shooting starts from the previous orbit. If it fails or lands on an unstable orbit
@@ -445,8 +471,16 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
 
     Parameters
     ----------
-    flow, scale, batched, tol :
+    flow, scale, batched, tol, jacobian, reuse_distance, contraction :
         See :func:`shoot`; ``band`` see :func:`continuation`.
+    max_iter : int
+        Newton iterations allowed from the last orbit before the state is marched instead (a lost orbit).
+    settle_start : bool
+        March x0 until settled before the first shooting (else shoot from x0 directly and march only if that
+        fails or finds an unstable orbit).
+    secant : bool
+        Start Newton from the secant extrapolation of the last two orbits (not across a jump) instead of the last
+        orbit (Seydel 2010, ch. 4.4: the secant predictor).
     x0 : ndarray
         Start state at the first parameter (marched until settled first).
     parameters : sequence of float
@@ -457,19 +491,27 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
     if len(ps) < 1:
         raise ValueError("parameters must hold at least one value")
     s = _check_scale(scale, len(np.asarray(x0)))
-    x, _ = _settle(fl, np.asarray(x0, dtype=float), ps[0], s, settle_tol, max_settle)
+    x = np.asarray(x0, dtype=float)
+    if settle_start:
+        x, _ = _settle(fl, x, ps[0], s, settle_tol, max_settle)
     orbits, jumps, last_step = [], [], None
     for i, p in enumerate(ps):
         orbit, jumped = None, False
+        start = x
+        if secant and len(orbits) >= 2 and (not jumps or jumps[-1] < i - 1) and ps[i - 1] != ps[i - 2]:
+            start = x + (p - ps[i - 1]) / (ps[i - 1] - ps[i - 2]) * (x - orbits[-2].state)
         try:
-            orbit = shoot(fl, x, p, s, tol=tol, monodromy_guess=orbits[-1].monodromy if orbits else None)
+            orbit = shoot(fl, start, p, s, tol=tol, monodromy_guess=orbits[-1].monodromy if orbits else None,
+                          jacobian=jacobian, reuse_distance=reuse_distance, contraction=contraction,
+                          max_iter=max_iter)
         except ShootingError:
             orbit = None
         if orbit is None or not orbit.stable:
             jumped = i > 0
             xs, _ = _settle(fl, x, p, s, settle_tol, max_settle)
             try:
-                orbit = shoot(fl, xs, p, s, tol=tol)
+                orbit = shoot(fl, xs, p, s, tol=tol, jacobian=jacobian, reuse_distance=reuse_distance,
+                              contraction=contraction)
             except ShootingError as exc:  # the attractor reached is not a period-one orbit (or not settled)
                 raise ShootingError(f"sweep at parameter {p:.6g}: no period-one orbit after the march ({exc})",
                                     exc.residual, exc.iterations) from exc
@@ -483,4 +525,4 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
         orbits.append(orbit)
         x = orbit.state
     orbits_t = tuple(orbits)
-    return Branch(orbits_t, _events(orbits_t, band), tuple(jumps), fl.count)
+    return Branch(orbits_t, _events(orbits_t, band), tuple(jumps), fl.count, fl.tangents)

@@ -20,9 +20,10 @@ import numpy as np
 
 from dynamics.integrate import KernelArrays, PreparedKernel, advance_kernel, prepare_kernel, run_kernel
 from dynamics.model import static_solution
-from dynamics.periodic import PeriodicOrbit, shoot
+from dynamics.periodic import PeriodicOrbit, monodromy, shoot
 from dynamics.simulate import kernel_input, time_grid
 from dynamics.system import BuiltSystem, build_system
+from dynamics.variational import advance_tangent, dry_only
 
 __all__ = ["GearFlow", "SpeedFlow", "gear_flow", "steady_orbit", "steps_per_period"]
 
@@ -68,6 +69,17 @@ class GearFlow:
         q1, v1, z1, _ = advance_kernel(self.kernel, q, v, z, self.dt, self.steps)
         return np.concatenate([np.atleast_2d(q1), np.atleast_2d(v1), np.atleast_1d(z1)[:, None]], axis=1).reshape(
             np.shape(x))
+
+    def tangent(self, x, p=None):
+        """(flow(x), M): the state after one period and the monodromy M = d flow / d x at x; dry meshes from the
+        variational equations (:func:`dynamics.variational.advance_tangent`), lubricated ones by forward
+        differences of the flow (:func:`dynamics.periodic.monodromy`). ``p`` is ignored."""
+        x = np.asarray(x, dtype=float)
+        if not dry_only(self.kernel):
+            x1 = self(x)
+            return x1, monodromy(self, x, self.speed_rpm, self.scale, x1=x1, batched=True)
+        nd = self.n_dof
+        return advance_tangent(self.kernel, x[:nd], x[nd: 2 * nd], x[2 * nd], self.dt, self.steps)
 
     def mesh_forces(self, x, periods: int = 1) -> np.ndarray:
         """Mesh forces [N] at every step of ``periods`` periods from x, (periods * steps, n_meshes) (run_kernel)."""
@@ -149,6 +161,10 @@ class SpeedFlow:
 
     def __call__(self, x, speed_rpm):
         return self.at(speed_rpm)(x)
+
+    def tangent(self, x, speed_rpm):
+        """(flow(x), M) at a speed (:meth:`GearFlow.tangent`)."""
+        return self.at(speed_rpm).tangent(x)
 
 
 def steady_orbit(flow: GearFlow, x0=None, *, tol: float = 1e-9, march: int = 0) -> PeriodicOrbit:

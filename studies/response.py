@@ -26,11 +26,16 @@ import pandas as pd  # noqa: E402
 from dynamics.periodic import Branch, continuation, shoot, sweep  # noqa: E402
 from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period  # noqa: E402
 
-__all__ = ["frequency_response", "plot_response", "MODES"]
+__all__ = ["frequency_response", "plot_response", "MODES", "SWEEP_OPTIONS"]
 
 log = logging.getLogger(__name__)
 #: what :func:`frequency_response` computes
 MODES = ("continuation", "sweep", "both")
+#: the run-up and run-down's Newton settings (:func:`dynamics.periodic.sweep`) beside the variational monodromy:
+#: a fresh monodromy wherever a step with the last one contracts by less than 10; the orbit's multipliers from a
+#: monodromy taken within 1e-2 of the static deflection of it; 6 Newton iterations from the last orbit before the
+#: state is marched to the attractor (a jump); the first speed shot from the static state directly
+SWEEP_OPTIONS = {"contraction": 0.1, "reuse_distance": 1e-2, "max_iter": 6, "settle_start": False}
 
 
 def _rows(label: str, branch: Branch, sf: SpeedFlow, names) -> list[dict]:
@@ -108,8 +113,9 @@ def frequency_response(gearbox, torque_nm: float, speed_from: float, speed_to: f
                               max_points=max_points, batched=True)
         curves["continuation"] = branch
     if mode in ("sweep", "both"):
-        curves["run-up"] = sweep(sf, ref.x_static, grid, ref.scale, batched=True)
-        curves["run-down"] = sweep(sf, curves["run-up"].orbits[-1].state, grid[::-1], ref.scale, batched=True)
+        opts = {"batched": True, "jacobian": sf.tangent, **SWEEP_OPTIONS}
+        curves["run-up"] = sweep(sf, ref.x_static, grid, ref.scale, **opts)
+        curves["run-down"] = sweep(sf, curves["run-up"].orbits[-1].state, grid[::-1], ref.scale, **opts)
     summary = {}
     for label, branch in curves.items():
         rows += _rows(label, branch, sf, names)
