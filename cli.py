@@ -701,16 +701,27 @@ def response_command(torque_nm: Torque, speed_from: Annotated[float, _opt("--fro
                      gearbox_file: GearboxFile = None,
                      n_speeds: Annotated[int, _opt("--n-speeds", "Grid speeds of the run-up and run-down.")] = 41,
                      mode: Annotated[str, _opt("--mode", "continuation, sweep (run-up and run-down) or both.")]
-                     = "both",
+                     = "both", lubrication: Lubrication = "dry", models: Models = None, model_ids: ModelIds = None,
+                     allow_foreign: AllowForeign = False, out_of_box: OutOfBox = "clip",
                      out: Annotated[Path | None, _opt("--out", "Folder for response.json, .parquet and .png.")] = None,
                      as_json: Json = False) -> None:
-    """Dynamic factor per mesh against speed from periodic orbits (shooting), with stability and jumps (dry)."""
-    from studies.response import frequency_response
+    """Dynamic factor per mesh against speed from periodic orbits (shooting), with stability and jumps."""
+    from dynamics.lubrication import OUT_OF_BOX_POLICIES
+    from studies.response import lubricated_response
 
     v.torque("--torque-nm", torque_nm), v.speed("--from", speed_from), v.speed("--to", speed_to)
     tv.check_choice("--mode", mode, ("continuation", "sweep", "both"))
-    report = frequency_response(dyn.load_gearbox(gearbox_file), torque_nm, speed_from, speed_to, n_speeds=n_speeds,
-                                mode=mode, out_dir=outputs().folder("--out", out))
+    tv.check_choice("--lubrication", lubrication, ("dry", "tehl"))
+    tv.check_choice("--out-of-box", out_of_box, OUT_OF_BOX_POLICIES)
+    if lubrication == "tehl" and (models is None or not models.exists()):
+        raise ValueError(f"--lubrication tehl needs --models, a Table 1 folder or a registry file "
+                         f"({'none' if models is None else repr(str(models))} was given)")
+    report = lubricated_response(dyn.load_gearbox(gearbox_file), torque_nm, speed_from, speed_to,
+                                 lubrication=lubrication, models=models, model_ids=model_ids or (),
+                                 allow_foreign=allow_foreign, out_of_box=out_of_box, n_speeds=n_speeds, mode=mode,
+                                 out_dir=outputs().folder("--out", out))
+    for note in report["settings"]["foreign_models"]:
+        warnings.warn(f"used although it does not match this run: {note}", UserWarning, stacklevel=1)
     emit({k: val for k, val in report.items() if k != "rows"} if as_json else report, as_json, text.response_text)
 
 

@@ -288,6 +288,9 @@ class Branch:
     jumps: tuple[int, ...] = ()
     flows: int = 0  #: flow evaluations spent in all
     tangents: int = 0  #: monodromies from a ``jacobian`` spent in all
+    #: ``sweep`` only: indices where the state marched to an attractor that is not a period-one orbit (shooting
+    #: from it found an unstable one, which is recorded; the next parameter starts from the marched state)
+    other_attractor: tuple[int, ...] = ()
 
     @property
     def parameters(self) -> np.ndarray:
@@ -494,7 +497,7 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
     x = np.asarray(x0, dtype=float)
     if settle_start:
         x, _ = _settle(fl, x, ps[0], s, settle_tol, max_settle)
-    orbits, jumps, last_step = [], [], None
+    orbits, jumps, other, last_step = [], [], [], None
     for i, p in enumerate(ps):
         orbit, jumped = None, False
         start = x
@@ -506,15 +509,22 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
                           max_iter=max_iter)
         except ShootingError:
             orbit = None
+        settled = None
         if orbit is None or not orbit.stable:
-            jumped = i > 0
-            xs, _ = _settle(fl, x, p, s, settle_tol, max_settle)
+            lost = orbit is None
+            settled, _ = _settle(fl, x, p, s, settle_tol, max_settle)
             try:
-                orbit = shoot(fl, xs, p, s, tol=tol, jacobian=jacobian, reuse_distance=reuse_distance,
+                orbit = shoot(fl, settled, p, s, tol=tol, jacobian=jacobian, reuse_distance=reuse_distance,
                               contraction=contraction)
             except ShootingError as exc:  # the attractor reached is not a period-one orbit (or not settled)
                 raise ShootingError(f"sweep at parameter {p:.6g}: no period-one orbit after the march ({exc})",
                                     exc.residual, exc.iterations) from exc
+            step = float(np.max(np.abs((orbit.state - x) / s)))
+            # Newton from the last orbit may stop short of a branch that goes on (max_iter): the march then
+            # returns to that branch, within a few of the last steps of it, and there was no jump
+            jumped = i > 0 and not (lost and last_step is not None and step <= 3.0 * max(last_step, tol))
+            if not orbit.stable:
+                other.append(i)
         step = float(np.max(np.abs((orbit.state - x) / s))) if i > 0 else None
         if (jump_ratio is not None and not jumped and step is not None and last_step is not None
                 and step > jump_ratio * max(last_step, tol)):
@@ -523,6 +533,7 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
             jumps.append(i)
         last_step = step
         orbits.append(orbit)
-        x = orbit.state
+        # from an attractor that is not a period-one orbit the next parameter starts from the marched state
+        x = orbit.state if orbit.stable or settled is None else settled
     orbits_t = tuple(orbits)
-    return Branch(orbits_t, _events(orbits_t, band), tuple(jumps), fl.count, fl.tangents)
+    return Branch(orbits_t, _events(orbits_t, band), tuple(jumps), fl.count, fl.tangents, tuple(other))

@@ -16,11 +16,20 @@ from __future__ import annotations
 
 import base64
 import html
+import io
+import json
 import mimetypes
 import re
 from pathlib import Path
 
-__all__ = ["MAX_EMBED_BYTES", "heading_slug", "markdown_to_html", "write_html_report"]
+from doe.files import read_parquet
+from studies.response import plot_response
+
+__all__ = ["MAX_EMBED_BYTES", "heading_slug", "markdown_to_html", "write_html_report", "response_section",
+           "RESPONSE_FOLDER"]
+
+#: the job folder's sub-folder that ``tribodyn response --out JOB/response`` writes and :func:`response_section` shows
+RESPONSE_FOLDER = "response"
 
 MAX_EMBED_BYTES = 2_000_000  #: largest non-image file embedded as a data URI [bytes]
 _IMAGES = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".svg": "image/svg+xml",
@@ -185,10 +194,47 @@ def markdown_to_html(path, title: str | None = None) -> str:
         inner = renderer.render(sub.read_text(), sub.parent, anchor + "-")
         body.append(f'<section class="appendix" id="{anchor}"><p><em>{rel}</em> '
                     f'(<a href="#top">back to the top</a>)</p>{inner}</section>')
+    body.append(response_section(path.parent))
     first = re.search(r"^#\s+(.*)$", path.read_text(), flags=re.MULTILINE)
     name = html.escape(title or (first.group(1) if first else path.stem))
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{name}</title>'
             f"<style>{_STYLE}</style></head><body id=\"top\">\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def response_section(job_dir) -> str:
+    """The page's frequency-response section, from the response run in ``job_dir/response`` (``tribodyn response
+    --out JOB/response``): the dynamic factor per mesh against speed (stable parts of the continuation solid,
+    unstable dashed, run-up and run-down markers, unstable orbits as grey x), the jumps and changes of stability
+    per curve and the settings; '' when the folder holds no response run.
+    """
+    folder = Path(job_dir) / RESPONSE_FOLDER
+    pq, js = folder / "response.parquet", folder / "response.json"
+    if not (pq.is_file() and js.is_file()):
+        return ""
+    report = json.loads(js.read_text())
+    table = read_parquet(pq).to_pandas(use_threads=False)
+    st = report["settings"]
+    buf = io.BytesIO()
+    plot_response(table, report["meshes"], buf, title=f"{st['gearbox']}, {st['torque_nm']:g} N m, "
+                                                       f"{st['lubrication']}", per_mesh=True)
+    img = base64.b64encode(buf.getvalue()).decode("ascii")
+    rows = []
+    for label, c in report["curves"].items():
+        changes = ", ".join(f"{e['kind']} at {e['speed_rpm']:.0f}" for e in c["stability_changes"]) or "none"
+        rows.append(f"<tr><td>{html.escape(label)}</td><td>{c['orbits']}</td>"
+                    f"<td>{', '.join(f'{p:.0f}' for p in c['jump_speeds_rpm']) or 'none'}</td>"
+                    f"<td>{', '.join(f'{p:.0f}' for p in c['fold_speeds_rpm']) or 'none'}</td>"
+                    f"<td>{html.escape(changes)}</td></tr>")
+    return (f'<section id="frequency-response"><h2>Frequency response from periodic orbits</h2>'
+            f"<p>Dynamic factor K_v = max|F_m| / F_static,m per mesh against sun speed "
+            f"({st['speed_from_rpm']:g}-{st['speed_to_rpm']:g} rpm, {st['torque_nm']:g} N m, "
+            f"{html.escape(str(st['lubrication']))}; gearbox hash <code>{html.escape(str(st['gearbox_hash']))}"
+            f"</code>; {html.escape(st['method'])}). From <code>{html.escape(RESPONSE_FOLDER)}/response.json"
+            f"</code>.</p><figure><img alt=\"frequency response\" src=\"data:image/png;base64,{img}\">"
+            f"<figcaption>continuation solid where stable, dashed where unstable; run-up ^, run-down v; grey x: "
+            f"an unstable orbit where the march found another attractor; arrows: jumps</figcaption></figure>"
+            f"<table><thead><tr><th>curve</th><th>orbits</th><th>jumps [rpm]</th><th>folds [rpm]</th>"
+            f"<th>changes of stability [rpm]</th></tr></thead><tbody>{''.join(rows)}</tbody></table></section>")
 
 
 def write_html_report(md_path, out_path=None) -> Path:

@@ -25,8 +25,9 @@ import pandas as pd  # noqa: E402
 
 from dynamics.periodic import Branch, continuation, shoot, sweep  # noqa: E402
 from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period  # noqa: E402
+from studies.surrogate_models import named_lubrications  # noqa: E402
 
-__all__ = ["frequency_response", "plot_response", "MODES", "SWEEP_OPTIONS"]
+__all__ = ["frequency_response", "lubricated_response", "plot_response", "MODES", "SWEEP_OPTIONS"]
 
 log = logging.getLogger(__name__)
 #: what :func:`frequency_response` computes
@@ -128,12 +129,45 @@ def frequency_response(gearbox, torque_nm: float, speed_from: float, speed_to: f
                      "speed_from_rpm": float(speed_from), "speed_to_rpm": float(speed_to),
                      "n_speeds": int(n_speeds), "mode": mode, "steps_per_mesh_period": steps,
                      "lubrication": "dry" if lubrication is None else type(lubrication).__name__,
-                     "method": "shooting on the one-mesh-period RK4 flow (dynamics.steady_state), finite-difference "
-                               "monodromy, pseudo-arclength continuation (dynamics.periodic)"},
+                     "lubrication_source": None if lubrication is None else getattr(lubrication, "name", None),
+                     "monodromy": "finite differences of the flow" if lubrication is not None else
+                                  "variational equations (dynamics.variational)",
+                     "method": "shooting on the one-mesh-period RK4 flow (dynamics.steady_state), pseudo-arclength "
+                               "continuation and run-up / run-down (dynamics.periodic)"},
         "meshes": names, "curves": summary, "wall_s": time.perf_counter() - t0, "rows": rows, "files": [],
     }
     if out_dir is not None:
         report["files"] = [str(p) for p in _write(report, Path(out_dir))]
+    return report
+
+
+def lubricated_response(gearbox, torque_nm: float, speed_from: float, speed_to: float, *, lubrication: str = "dry",
+                        models=None, model_ids=(), allow_foreign: bool = False, out_of_box: str = "clip",
+                        **options) -> dict:
+    """:func:`frequency_response` with the contact law by name (the CLI's one call for ``response``).
+
+    Parameters
+    ----------
+    lubrication : str
+        ``dry`` or ``tehl`` (the film tables of the surrogates of ``models``,
+        :func:`studies.surrogate_models.named_lubrications`).
+    models, model_ids, allow_foreign, out_of_box :
+        See :func:`studies.surrogate_models.surrogate_lubrication`; ``models`` is needed for ``tehl``.
+    **options :
+        Passed to :func:`frequency_response` (``n_speeds``, ``mode``, ``out_dir``, ``max_points``).
+
+    Returns
+    -------
+    dict
+        The report of :func:`frequency_response`, with ``foreign_models`` (the mismatches ``allow_foreign`` let
+        through) under ``settings``.
+    """
+    if lubrication not in ("dry", "tehl"):
+        raise ValueError(f"--lubrication must be dry or tehl for a response, {lubrication!r} was given")
+    law = named_lubrications(lubrication, models, model_ids, gearbox=gearbox, allow_foreign=allow_foreign,
+                             out_of_box=out_of_box)[lubrication]
+    report = frequency_response(gearbox, torque_nm, speed_from, speed_to, lubrication=law, **options)
+    report["settings"]["foreign_models"] = list(getattr(law, "foreign_models", []) or [])
     return report
 
 
@@ -150,44 +184,54 @@ def _write(report: dict, out: Path) -> list[Path]:
     return [js, pq, png]
 
 
-def plot_response(table: pd.DataFrame, meshes, path, title: str = "") -> Path:
-    """Dynamic factor against speed, one panel per gear pair (the largest over the sets): the continuation's
-    stable parts solid and unstable parts dashed, run-up (^) and run-down (v) markers, jumps as arrows."""
+def plot_response(table: pd.DataFrame, meshes, path, title: str = "", per_mesh: bool = False) -> Path:
+    """Dynamic factor against speed, one panel per gear pair: the continuation's stable parts solid and unstable
+    parts dashed, run-up (^) and run-down (v) markers (hollow grey x where the orbit is unstable: the state there
+    is on another attractor), jumps as arrows. The largest over the pair's sets, or (``per_mesh``) one colour per
+    mesh. ``path`` may be a file name or a binary file object (PNG)."""
     pairs = list(dict.fromkeys(m.split("/")[0] for m in meshes))
     fig, axes = plt.subplots(len(pairs), 1, figsize=(7, 2.6 * len(pairs)), sharex=True, squeeze=False)
     for ax, pair in zip(axes[:, 0], pairs, strict=True):
         cols = [f"K_v {m}" for m in meshes if m.startswith(pair + "/")]
-        for curve, style in (("continuation", None), ("run-up", "^"), ("run-down", "v")):
-            part = table[table["curve"] == curve]
-            if part.empty:
-                continue
-            kv = part[cols].max(axis=1).to_numpy()
-            n = part["speed_rpm"].to_numpy()
-            if style is None:
-                _plot_branch(ax, n, kv, part["stable"].to_numpy())
-            else:
-                ax.plot(n, kv, style, ms=4, mfc="none", color="C1" if style == "^" else "C2", label=curve)
+        groups = [(c, c.split(" ", 1)[1]) for c in cols] if per_mesh else [(cols, pair)]
+        for g, (col, name) in enumerate(groups):
+            colour = f"C{g}" if per_mesh else None
+            for curve, style in (("continuation", None), ("run-up", "^"), ("run-down", "v")):
+                part = table[table["curve"] == curve]
+                if part.empty:
+                    continue
+                kv = (part[col] if per_mesh else part[col].max(axis=1)).to_numpy()
+                n, stable = part["speed_rpm"].to_numpy(), part["stable"].to_numpy()
+                if style is None:
+                    _plot_branch(ax, n, kv, stable, colour or "C0", f"{name} " if per_mesh else "")
+                    continue
+                c = colour or ("C1" if style == "^" else "C2")
+                ax.plot(n[stable], kv[stable], style, ms=4, mfc="none", color=c,
+                        label=curve if g == 0 else None)
+                if (~stable).any():
+                    ax.plot(n[~stable], kv[~stable], "x", ms=4, color="0.5",
+                            label=f"{curve}, unstable orbit" if g == 0 else None)
                 for i in np.flatnonzero(part["jump"].to_numpy()):
                     if i > 0:
                         ax.annotate("", xy=(n[i], kv[i]), xytext=(n[i - 1], kv[i - 1]),
-                                    arrowprops={"arrowstyle": "->", "color": "C1" if style == "^" else "C2"})
+                                    arrowprops={"arrowstyle": "->", "color": c})
         ax.set_ylabel(f"K_v {pair} [-]")
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].legend(fontsize=7)
     axes[0, 0].set_title(title)
     axes[-1, 0].set_xlabel("sun speed [rpm]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
-    return Path(path)
+    return Path(path) if isinstance(path, str | Path) else path
 
 
-def _plot_branch(ax, n, kv, stable):
+def _plot_branch(ax, n, kv, stable, colour="C0", prefix=""):
     """The continuation: stable segments solid, unstable dashed (a segment takes the kind of its end points)."""
     labelled = set()
     for i in range(len(n) - 1):
         ok = bool(stable[i] and stable[i + 1])
-        label = ("continuation, stable" if ok else "continuation, unstable")
-        ax.plot(n[i: i + 2], kv[i: i + 2], "-" if ok else "--", color="C0",
+        label = f"{prefix}continuation, {'stable' if ok else 'unstable'}"
+        ax.plot(n[i: i + 2], kv[i: i + 2], "-" if ok else "--", color=colour,
                 label=None if label in labelled else label)
         labelled.add(label)
