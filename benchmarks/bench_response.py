@@ -152,6 +152,49 @@ def check(torque: float) -> list[dict]:
     return out
 
 
+def hysteresis(args) -> dict:
+    """Run-up and run-down of the simple example near its main resonance (dry), each jump confirmed by marching:
+    from the orbit before the jump, ``--confirm-periods`` mesh periods at the jump speed must end on the orbit the
+    sweep jumped to (max mesh-force error over the force scale); where the march's attractor is not a period-one
+    orbit, its period-two residual |flow(flow(x)) - x| is given beside the period-one one. Writes the plot."""
+    gb = load_gearbox("examples/simple_planetary.toml")
+    grid = np.arange(args.hyst_from, args.hyst_to + 1e-9, args.hyst_step)
+    ref = gear_flow(gb, grid[0], args.torque, steps=steps_per_period(gb, grid[0], args.torque))
+    sf = SpeedFlow(gb, args.torque, ref)
+    t = time.perf_counter()
+    rep = frequency_response(gb, args.torque, grid[0], grid[-1], n_speeds=grid.size, mode="sweep",
+                             out_dir=args.hyst_out)
+    out = {"wall_s": time.perf_counter() - t, "torque_nm": args.torque, "grid_rpm": [grid[0], grid[-1], grid.size],
+           "curves": {}}
+    opts = {"batched": True, "jacobian": sf.tangent, **SWEEP_OPTIONS}
+    up = sweep(sf, ref.x_static, grid, ref.scale, **opts)
+    down = sweep(sf, up.orbits[-1].state, grid[::-1], ref.scale, **opts)
+    for label, branch, speeds in (("run-up", up, grid), ("run-down", down, grid[::-1])):
+        rows = []
+        for i in branch.jumps:
+            flow = sf.at(speeds[i])
+            x = branch.orbits[i - 1].state
+            for _ in range(args.confirm_periods):
+                x = flow(x)
+            rows.append({"from_rpm": float(speeds[i - 1]), "to_rpm": float(speeds[i]),
+                         "K_v_before": float(sf.at(speeds[i - 1]).dynamic_factor(branch.orbits[i - 1].state).max()),
+                         "K_v_after": float(flow.dynamic_factor(branch.orbits[i].state).max()),
+                         "march_force_error": force_error(flow, x, branch.orbits[i].state)})
+        other = []
+        for i in branch.other_attractor:
+            flow = sf.at(speeds[i])
+            x = branch.orbits[i].state
+            for _ in range(args.confirm_periods):
+                x = flow(x)
+            x1 = flow(x)
+            other.append({"speed_rpm": float(speeds[i]), "spectral_radius": branch.orbits[i].spectral_radius,
+                          "period_one_residual": float(np.max(np.abs((x1 - x) / flow.scale))),
+                          "period_two_residual": float(np.max(np.abs((flow(x1) - x) / flow.scale)))})
+        out["curves"][label] = {"jumps": rows, "other_attractor": other,
+                                "stability_changes": [(k, p) for _, k, p in branch.events]}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", type=int, default=41)
@@ -166,9 +209,19 @@ def main() -> None:
     ap.add_argument("--gearbox", default=None, help="gearbox TOML (default: the embedded default)")
     ap.add_argument("--no-continuation", action="store_true")
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--hysteresis", action="store_true", help="run-up and run-down of the simple example with "
+                    "the jumps confirmed by marching (and the plot in --hyst-out)")
+    ap.add_argument("--hyst-from", type=float, default=3300.0)
+    ap.add_argument("--hyst-to", type=float, default=3900.0)
+    ap.add_argument("--hyst-step", type=float, default=25.0)
+    ap.add_argument("--hyst-out", default="out/response-hysteresis")
+    ap.add_argument("--confirm-periods", type=int, default=1500)
     args = ap.parse_args()
     if args.check:
         check(args.torque)
+        return
+    if args.hysteresis:
+        print(json.dumps(hysteresis(args), indent=1))
         return
     print(json.dumps(bench(args), indent=1))
 
