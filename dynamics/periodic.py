@@ -328,13 +328,18 @@ def _events(orbits, band: float) -> tuple:
     return tuple(out)
 
 
-def _scaled_jacobian(fl, u, s, sw, ps, x1=None):
+def _scaled_jacobian(fl, u, s, sw, ps, x1=None, jacobian=None):
     """G(u) and its Jacobian [S^-1 (M - I) Sw, S^-1 dflow/dp ps] in the unknowns u = (x / sw, p / ps); the
     residual G = (flow(x) - x) / s."""
     n = s.size
     x, p = u[:n] * sw, u[n] * ps
-    x1 = fl(x, p) if x1 is None else x1
-    M = _monodromy(fl, x, p, s, x1)
+    if jacobian is not None:
+        fl.tangents += 1
+        x1, M = jacobian(x, p)
+        x1, M = np.asarray(x1, dtype=float), np.asarray(M, dtype=float)
+    else:
+        x1 = fl(x, p) if x1 is None else x1
+        M = _monodromy(fl, x, p, s, x1)
     h = np.finfo(float).eps ** 0.5 * max(abs(p), ps)
     dfdp = (fl(x, p + h) - x1) / h
     J = np.empty((n, n + 1))
@@ -376,7 +381,7 @@ def _correct(fl, u_pred, t, J, s, sw, ps, tol, max_iter):
 def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p_max: float, ds: float = 0.02,
                  ds_min: float = 1e-5, ds_max: float = 0.2, direction: int = 1, max_points: int = 400,
                  parameter_scale: float = 1.0, state_weight: float = 1.0, tol: float = 1e-9, max_iter: int = 8,
-                 batched: bool = False, band: float = 1e-3) -> Branch:
+                 batched: bool = False, band: float = 1e-3, jacobian: Callable | None = None) -> Branch:
     """Follow a branch of periodic orbits in p by pseudo-arclength continuation, through its folds.
 
     Predictor: a step ds along the unit tangent of the branch in the scaled unknowns (x / scale, p /
@@ -408,6 +413,8 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
         Orbits with a multiplier modulus within ``band`` of 1 are not used to place changes of stability: a
         fixed-step flow across contact kinks has multipliers accurate to O(step) only, and near a bifurcation
         that error decides the side (1e-3 for the gear pair at 1000 steps per period).
+    jacobian : callable, optional
+        ``jacobian(x, p) -> (flow(x, p), M)`` for the monodromy at each orbit (see :func:`shoot`).
     """
     if direction not in (1, -1):
         raise ValueError(f"direction must be +1 or -1, {direction!r} was given")
@@ -422,7 +429,7 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
         raise ValueError(f"state_weight must be positive and finite, {state_weight!r} was given")
     sw = s / state_weight
     u = np.append(orbit.state / sw, orbit.parameter / ps)
-    _, J, _ = _scaled_jacobian(fl, u, s, sw, ps)
+    _, J, _ = _scaled_jacobian(fl, u, s, sw, ps, jacobian=jacobian)
     t0 = np.zeros(n + 1)
     t0[n] = direction
     t = _tangent(J, t0)
@@ -436,7 +443,7 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
                 break
             continue
         u, x1, iters = got
-        _, J, M = _scaled_jacobian(fl, u, s, sw, ps, x1)
+        _, J, M = _scaled_jacobian(fl, u, s, sw, ps, x1, jacobian)
         p = u[n] * ps
         orbits.append(PeriodicOrbit(u[:n] * sw, float(p), floquet_multipliers(M), 0.0, iters, fl.count, M))
         t = _tangent(J, t)
@@ -444,7 +451,7 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
             break
         ds = min(ds * 1.5, ds_max) if iters <= 5 else ds
     orbits_t = tuple(orbits)
-    return Branch(orbits_t, _events(orbits_t, band), (), fl.count)
+    return Branch(orbits_t, _events(orbits_t, band), (), fl.count, fl.tangents)
 
 
 def _settle(fl, x, p, s, tol, max_periods):
@@ -470,7 +477,8 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
     jump when it is more than ``jump_ratio`` times farther (scaled max-norm) from the previous orbit than that one
     was from its predecessor (Newton can land on the other stable branch directly; on a coarse grid a steep
     resonance flank also trips it, so it is off by default). Newton starts from the last orbit's monodromy
-    (Broyden's updates, :func:`shoot`).
+    (Broyden's updates, :func:`shoot`); with a ``jacobian``, a failed start is retried once from a fresh monodromy
+    before the state is marched.
 
     Parameters
     ----------
@@ -503,12 +511,16 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
         start = x
         if secant and len(orbits) >= 2 and (not jumps or jumps[-1] < i - 1) and ps[i - 1] != ps[i - 2]:
             start = x + (p - ps[i - 1]) / (ps[i - 1] - ps[i - 2]) * (x - orbits[-2].state)
-        try:
-            orbit = shoot(fl, start, p, s, tol=tol, monodromy_guess=orbits[-1].monodromy if orbits else None,
-                          jacobian=jacobian, reuse_distance=reuse_distance, contraction=contraction,
-                          max_iter=max_iter)
-        except ShootingError:
-            orbit = None
+        guesses = [orbits[-1].monodromy] if orbits else []
+        if jacobian is not None and guesses:
+            guesses.append(None)  # the last orbit's M (and Broyden's updates) failed: a fresh one at the start
+        for guess in guesses or [None]:
+            try:
+                orbit = shoot(fl, start, p, s, tol=tol, monodromy_guess=guess, jacobian=jacobian,
+                              reuse_distance=reuse_distance, contraction=contraction, max_iter=max_iter)
+                break
+            except ShootingError:
+                orbit = None
         settled = None
         if orbit is None or not orbit.stable:
             lost = orbit is None

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dynamics.integrate import KernelArrays, PreparedKernel, advance_kernel, prepare_kernel, run_kernel
+from dynamics.contact import sliding_sign
+from dynamics.errors import errors_of
 from dynamics.model import static_solution
 from dynamics.periodic import PeriodicOrbit, monodromy, shoot
 from dynamics.simulate import kernel_input, time_grid
@@ -144,20 +146,59 @@ def gear_flow(gearbox, speed_rpm: float, torque_nm: float, *, lubrication=None, 
 
 class SpeedFlow:
     """``flow(x, speed_rpm)`` for continuation in speed: one :class:`GearFlow` per speed (cached), all with the
-    same steps per period and state scale (those of ``reference``)."""
+    same steps per period and state scale (those of ``reference``).
 
-    def __init__(self, gearbox, torque_nm: float, reference: GearFlow, **options):
+    A dry gearbox without manufacturing errors is not rebuilt at every speed: only the speed-dependent parts of
+    the kernel change. The carrier speed enters the constant matrices as the gyroscopic term (linear in it) and
+    the centripetal stiffness and load (quadratic), so K, C and f_ext at any speed are the quadratic Lagrange
+    interpolation, exact up to rounding, of three built speeds (the reference and 1.25 and 1.5 times it); the mesh
+    frequency is the geometry's, and the friction table is the law's, ``mu_0 tanh(u_s / u_ref)`` at the speed
+    (:func:`dynamics.contact.sliding_sign`). Tooth stiffness, relief, mesh vectors, masses and the static mesh
+    forces do not depend on speed. ``rebuild=True`` (or a lubricated gearbox, whose film tables depend on speed,
+    or one with errors) builds every speed in full.
+    """
+
+    def __init__(self, gearbox, torque_nm: float, reference: GearFlow, *, rebuild: bool = False, **options):
         self.gearbox, self.torque_nm, self.reference, self.options = gearbox, float(torque_nm), reference, options
         self._cache: dict[float, GearFlow] = {reference.speed_rpm: reference}
+        self.rebuild = bool(rebuild or options.get("lubrication") is not None or errors_of(gearbox) is not None
+                            or options.get("stiffness", "tvms") != "tvms")
+        self._basis: list[GearFlow] | None = None
 
     def at(self, speed_rpm: float) -> GearFlow:
         key = float(speed_rpm)
         if key not in self._cache:
             if len(self._cache) > 64:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[key] = gear_flow(self.gearbox, key, self.torque_nm, steps=self.reference.steps,
-                                         scale=self.reference.scale, **self.options)
+            self._cache[key] = self._full(key) if self.rebuild else self._interpolated(key)
         return self._cache[key]
+
+    def _full(self, speed_rpm: float) -> GearFlow:
+        return gear_flow(self.gearbox, speed_rpm, self.torque_nm, steps=self.reference.steps,
+                         scale=self.reference.scale, **self.options)
+
+    def _interpolated(self, n: float) -> GearFlow:
+        if self._basis is None:
+            n0 = self.reference.speed_rpm
+            self._basis = [self.reference, self._full(1.25 * n0), self._full(1.5 * n0)]
+        basis, ref = self._basis, self.reference
+        ns = [b.speed_rpm for b in basis]
+        w = [math.prod((n - nj) / (ni - nj) for j, nj in enumerate(ns) if j != i) for i, ni in enumerate(ns)]
+
+        def mix(values):
+            return sum(wi * np.asarray(v, dtype=float) for wi, v in zip(w, values, strict=True))
+
+        geo, model = ref.system.geometry, ref.system.model
+        mu0 = self.gearbox.mesh.dry_friction_coefficient
+        mutab = np.array([mu0 * sliding_sign(geo, line.pair, n, ref.system.laws[line.pair].x)
+                          for line in model.meshes])
+        fm = geo.mesh_frequency(n)
+        x_static = mix([b.x_static for b in basis])  # a start guess only: the static state is not polynomial
+        arrays = ref.arrays._replace(K=mix([b.arrays.K for b in basis]), C=mix([b.arrays.C for b in basis]),
+                                     fext=mix([b.arrays.fext for b in basis]), fm=float(fm), mutab=mutab,
+                                     load_integral_state=float(x_static[-1]))
+        return GearFlow(n, self.torque_nm, ref.system, arrays, prepare_kernel(arrays), ref.steps, 1.0 / fm,
+                        x_static, ref.static_force, ref.scale)
 
     def __call__(self, x, speed_rpm):
         return self.at(speed_rpm)(x)

@@ -105,13 +105,13 @@ def frequency_response(gearbox, torque_nm: float, speed_from: float, speed_to: f
     dp = float(grid[1] - grid[0])
     curves, rows = {}, []
     if mode in ("continuation", "both"):
-        start = shoot(sf, ref.x_static, speed_from, ref.scale, batched=True)
-        second = shoot(sf, start.state, speed_from + dp, ref.scale, batched=True)
+        start = shoot(sf, ref.x_static, speed_from, ref.scale, batched=True, jacobian=sf.tangent)
+        second = shoot(sf, start.state, speed_from + dp, ref.scale, batched=True, jacobian=sf.tangent)
         # the state's change over one grid step weighs as much as the step itself in the arclength
         change = float(np.linalg.norm((second.state - start.state) / ref.scale))
         branch = continuation(sf, start, ref.scale, p_min=speed_from, p_max=speed_to, ds=1.0, ds_min=1e-3,
                               ds_max=30.0, parameter_scale=dp, state_weight=1.0 / max(change, 1e-6),
-                              max_points=max_points, batched=True)
+                              max_points=max_points, batched=True, jacobian=sf.tangent)
         curves["continuation"] = branch
     if mode in ("sweep", "both"):
         opts = {"batched": True, "jacobian": sf.tangent, **SWEEP_OPTIONS}
@@ -120,7 +120,7 @@ def frequency_response(gearbox, torque_nm: float, speed_from: float, speed_to: f
     summary = {}
     for label, branch in curves.items():
         rows += _rows(label, branch, sf, names)
-        summary[label] = {"orbits": len(branch.orbits), "flows": branch.flows,
+        summary[label] = {"orbits": len(branch.orbits), "flows": branch.flows, "monodromies": branch.tangents,
                           "jump_speeds_rpm": [float(branch.parameters[i]) for i in branch.jumps],
                           "stability_changes": [{"kind": k, "speed_rpm": p} for _, k, p in branch.events],
                           "fold_speeds_rpm": [float(p) for p in branch.folds()]}
