@@ -32,7 +32,6 @@ from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period  # noqa
 from studies.response import SWEEP_OPTIONS, frequency_response  # noqa: E402
 
 
-
 def lu_reference() -> float:
     """Median time of one 242 x 242 LU factorisation [s] (the machine reference of FINDINGS.md)."""
     a = np.random.default_rng(0).standard_normal((242, 242))
@@ -109,7 +108,8 @@ def bench(args) -> dict:
                  "ratio_march_over_shooting": float(np.median(t_march) / np.median(t_fast)),
                  "shooting_flows": up.flows, "shooting_tangent_monodromies": up.tangents,
                  "shooting_jump_speeds_rpm": [float(grid[i]) for i in up.jumps],
-                 "shooting_max_force_error_against_fd_shooting": float(max(shoot_err)), "march_periods": int(np.sum(periods)),
+                 "shooting_max_force_error_against_fd_shooting": float(max(shoot_err)),
+                 "march_periods": int(np.sum(periods)),
                  "march_tol": args.march_tol, "march_max_force_error": float(max(march_err)),
                  "shooting_all_stable": bool(up.stable.all()),
                  "max_spectral_radius_difference_to_reference": float(np.max(np.abs(
@@ -162,8 +162,7 @@ def hysteresis(args) -> dict:
     ref = gear_flow(gb, grid[0], args.torque, steps=steps_per_period(gb, grid[0], args.torque))
     sf = SpeedFlow(gb, args.torque, ref)
     t = time.perf_counter()
-    rep = frequency_response(gb, args.torque, grid[0], grid[-1], n_speeds=grid.size, mode="sweep",
-                             out_dir=args.hyst_out)
+    frequency_response(gb, args.torque, grid[0], grid[-1], n_speeds=grid.size, mode="sweep", out_dir=args.hyst_out)
     out = {"wall_s": time.perf_counter() - t, "torque_nm": args.torque, "grid_rpm": [grid[0], grid[-1], grid.size],
            "curves": {}}
     opts = {"batched": True, "jacobian": sf.tangent, **SWEEP_OPTIONS}

@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynamics.integrate import KernelArrays, PreparedKernel, advance_kernel, prepare_kernel, run_kernel
 from dynamics.contact import sliding_sign
 from dynamics.errors import errors_of
+from dynamics.integrate import KernelArrays, PreparedKernel, advance_kernel, prepare_kernel, run_kernel
 from dynamics.model import static_solution
 from dynamics.periodic import PeriodicOrbit, monodromy, shoot
 from dynamics.simulate import kernel_input, time_grid

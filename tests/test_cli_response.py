@@ -37,7 +37,7 @@ def test_response_bad_range_is_one_error_line():
     assert "speed_from must be below speed_to" in result.output
 
 
-def test_response_with_the_surrogates_of_a_table1_folder(table1_dir, tmp_path):
+def test_response_with_the_surrogates_of_a_table1_folder(table1_dir, tmp_path):  # noqa: F811
     args = ["response", "--torque-nm", "100", "--from", "3000", "--to", "3100", "--n-speeds", "2", "--mode", "sweep",
             "--json"]
     lub = runner.invoke(app, [*args, "--lubrication", "tehl", "--models", str(table1_dir), "--out", str(tmp_path)])
