@@ -199,36 +199,22 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
     res = float(np.max(np.abs(r / s)))
     M = None if monodromy_guess is None else np.array(monodromy_guess, dtype=float)
     fresh = False  # M is a finite-difference monodromy at the current x (not a guess or a Broyden update)
-    x_m = None  # where M was last computed
-
-    def fresh_m():
-        nonlocal x_m
-        x_m = x.copy()
-        if jacobian is None:
-            return _monodromy(fl, x, p, s, x1, central)
-        fl.tangents += 1
-        return np.asarray(jacobian(x, p)[1], dtype=float)
-
+    x_m = None  # where M was last computed here (a guess was not)
     for it in range(max_iter + 1):
         if res <= tol:
-            near = x_m is not None and float(np.max(np.abs((x - x_m) / s))) <= reuse_distance
-            if (with_monodromy and not fresh and not near) or M is None:
-                M = fresh_m()
+            near = fresh or (x_m is not None and float(np.max(np.abs((x - x_m) / s))) <= reuse_distance)
+            if (with_monodromy and not near) or M is None:
+                M = _fresh_monodromy(fl, x, p, s, x1, central, jacobian)
             return PeriodicOrbit(x, float(p), floquet_multipliers(M), res, it, fl.count - start, M,
                                  fl.tangents - start_tangents)
         if it == max_iter:
             break
         if M is None:
-            M, fresh = fresh_m(), True
-        try:
-            dx = np.linalg.solve(M - np.eye(x.size), -r)
-        except np.linalg.LinAlgError as exc:
-            raise ShootingError(f"shooting: M - I is singular at iteration {it} (residual {res:.3g}); a multiplier "
-                                f"is at +1 (a fold): use continuation", res, it) from exc
-        xn, x1n, rn, resn = _line_search(fl, p, s, x, dx, res)
+            M, fresh, x_m = _fresh_monodromy(fl, x, p, s, x1, central, jacobian), True, x.copy()
+        xn, x1n, rn, resn = _line_search(fl, p, s, x, _newton_direction(M, r, res, it), res)
         if not fresh and not resn < contraction * res:
-            # the guessed (or updated) M did not contract well enough: a finite-difference M here, and retry
-            M, fresh = fresh_m(), True
+            # the guessed (or updated) M did not contract well enough: a fresh M here, and retry
+            M, fresh, x_m = _fresh_monodromy(fl, x, p, s, x1, central, jacobian), True, x.copy()
             continue
         if not fresh:  # Broyden's rank-one update of M - I with the step taken (Dennis and Schnabel 1996, 8.1)
             step = xn - x
@@ -238,6 +224,23 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
         x, x1, r, res = xn, x1n, rn, resn
     raise ShootingError(f"shooting did not converge in {max_iter} Newton iterations: scaled residual {res:.3g} > "
                         f"tol {tol:.3g}; start nearer the orbit (march longer) or raise max_iter", res, max_iter)
+
+
+def _fresh_monodromy(fl, x, p, s, x1, central, jacobian):
+    """M at x: from ``jacobian`` where given (counted as a tangent), else by differences of the flow."""
+    if jacobian is None:
+        return _monodromy(fl, x, p, s, x1, central)
+    fl.tangents += 1
+    return np.asarray(jacobian(x, p)[1], dtype=float)
+
+
+def _newton_direction(M, r, res, it):
+    """The Newton step of (M - I) dx = -r; a singular M - I is a multiplier at +1."""
+    try:
+        return np.linalg.solve(M - np.eye(r.size), -r)
+    except np.linalg.LinAlgError as exc:
+        raise ShootingError(f"shooting: M - I is singular at iteration {it} (residual {res:.3g}); a multiplier "
+                            f"is at +1 (a fold): use continuation", res, it) from exc
 
 
 def _line_search(fl, p, s, x, dx, res):
@@ -464,6 +467,20 @@ def _settle(fl, x, p, s, tol, max_periods):
     return x, max_periods
 
 
+def _from_last(fl, start, p, s, guess, options):
+    """Shooting from ``start`` with the last orbit's M; with a ``jacobian``, once more from a fresh M if that
+    fails; None if it does not converge."""
+    guesses = [guess] if guess is not None else []
+    if options["jacobian"] is not None and guesses:
+        guesses.append(None)
+    for g in guesses or [None]:
+        try:
+            return shoot(fl, start, p, s, monodromy_guess=g, **options)
+        except ShootingError:
+            pass
+    return None
+
+
 def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, max_settle: int = 2000,
           tol: float = 1e-9, batched: bool = False, jump_ratio: float | None = None, band: float = 1e-3,
           jacobian: Callable | None = None, secant: bool = False, reuse_distance: float = 0.0,
@@ -511,16 +528,9 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
         start = x
         if secant and len(orbits) >= 2 and (not jumps or jumps[-1] < i - 1) and ps[i - 1] != ps[i - 2]:
             start = x + (p - ps[i - 1]) / (ps[i - 1] - ps[i - 2]) * (x - orbits[-2].state)
-        guesses = [orbits[-1].monodromy] if orbits else []
-        if jacobian is not None and guesses:
-            guesses.append(None)  # the last orbit's M (and Broyden's updates) failed: a fresh one at the start
-        for guess in guesses or [None]:
-            try:
-                orbit = shoot(fl, start, p, s, tol=tol, monodromy_guess=guess, jacobian=jacobian,
-                              reuse_distance=reuse_distance, contraction=contraction, max_iter=max_iter)
-                break
-            except ShootingError:
-                orbit = None
+        orbit = _from_last(fl, start, p, s, orbits[-1].monodromy if orbits else None,
+                           {"tol": tol, "jacobian": jacobian, "reuse_distance": reuse_distance,
+                            "contraction": contraction, "max_iter": max_iter})
         settled = None
         if orbit is None or not orbit.stable:
             lost = orbit is None
