@@ -115,6 +115,19 @@ def bench(args) -> dict:
                  "max_spectral_radius_difference_to_reference": float(np.max(np.abs(
                      np.array([o.spectral_radius for o in up.orbits])
                      - np.array([o.spectral_radius for o in exact.orbits]))))})
+    # the load-independent measure: the work in flows, a variational monodromy counted at its measured cost
+    x = up.orbits[0].state
+    t_flow, t_tangent = [], []
+    for _ in range(7):
+        t = time.perf_counter()
+        sf.at(grid[0])(x)
+        t_flow.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        sf.tangent(x, grid[0])
+        t_tangent.append(time.perf_counter() - t)
+    cost = float(np.median(t_tangent) / np.median(t_flow))
+    rows.update({"tangent_over_flow_time": cost, "shooting_work_in_flows": up.flows + cost * up.tangents,
+                 "work_ratio_march_over_shooting": float(np.sum(periods)) / (up.flows + cost * up.tangents)})
     if t_fd:
         rows.update({"fd_shooting_sweep_s": t_fd[0], "fd_shooting_flows": fd.flows,
                      "ratio_fd_over_shooting": t_fd[0] / float(np.median(t_fast))})
