@@ -169,7 +169,8 @@ def hysteresis(args) -> dict:
     """Run-up and run-down of the simple example near its main resonance (dry), each jump confirmed by marching:
     from the orbit before the jump, ``--confirm-periods`` mesh periods at the jump speed must end on the orbit the
     sweep jumped to (max mesh-force error over the force scale); where the march's attractor is not a period-one
-    orbit, its period-two residual |flow(flow(x)) - x| is given beside the period-one one. Writes the plot."""
+    orbit, a march from near the unstable orbit shooting found gives its period-two residual |flow(flow(x)) - x|
+    beside the period-one one. Writes the plot."""
     gb = load_gearbox("examples/simple_planetary.toml")
     grid = np.arange(args.hyst_from, args.hyst_to + 1e-9, args.hyst_step)
     ref = gear_flow(gb, grid[0], args.torque, steps=steps_per_period(gb, grid[0], args.torque))
@@ -195,7 +196,8 @@ def hysteresis(args) -> dict:
         other = []
         for i in branch.other_attractor:
             flow = sf.at(speeds[i])
-            x = branch.orbits[i].state
+            # from near the unstable orbit (not on it: a march from the orbit itself stays there to rounding)
+            x = branch.orbits[i].state + 1e-3 * flow.scale * np.random.default_rng(i).standard_normal(flow.scale.size)
             for _ in range(args.confirm_periods):
                 x = flow(x)
             x1 = flow(x)

@@ -41,13 +41,13 @@ SWEEP_OPTIONS = {"contraction": 0.1, "reuse_distance": 1e-2, "max_iter": 6, "set
 
 def _rows(label: str, branch: Branch, sf: SpeedFlow, names) -> list[dict]:
     rows = []
-    jumps = set(branch.jumps)
+    jumps, other = set(branch.jumps), set(branch.other_attractor)
     for i, o in enumerate(branch.orbits):
         flow = sf.at(o.parameter)
         forces = flow.mesh_forces(o.state)
         kv = np.max(np.abs(forces), axis=0) / np.abs(flow.static_force)
         row = {"curve": label, "index": i, "speed_rpm": o.parameter, "stable": o.stable,
-               "spectral_radius": o.spectral_radius, "jump": i in jumps,
+               "spectral_radius": o.spectral_radius, "jump": i in jumps, "other_attractor": i in other,
                "contact_loss": bool(np.any(np.min(np.abs(forces), axis=0) == 0.0))}
         row.update({f"K_v {n}": float(v) for n, v in zip(names, kv, strict=True)})
         rows.append(row)
@@ -122,6 +122,7 @@ def frequency_response(gearbox, torque_nm: float, speed_from: float, speed_to: f
         rows += _rows(label, branch, sf, names)
         summary[label] = {"orbits": len(branch.orbits), "flows": branch.flows, "monodromies": branch.tangents,
                           "jump_speeds_rpm": [float(branch.parameters[i]) for i in branch.jumps],
+                          "other_attractor_speeds_rpm": [float(branch.parameters[i]) for i in branch.other_attractor],
                           "stability_changes": [{"kind": k, "speed_rpm": p} for _, k, p in branch.events],
                           "fold_speeds_rpm": [float(p) for p in branch.folds()]}
     report = {
