@@ -194,7 +194,9 @@ def markdown_to_html(path, title: str | None = None) -> str:
         inner = renderer.render(sub.read_text(), sub.parent, anchor + "-")
         body.append(f'<section class="appendix" id="{anchor}"><p><em>{rel}</em> '
                     f'(<a href="#top">back to the top</a>)</p>{inner}</section>')
-    body.append(response_section(path.parent))
+    section = response_section(path.parent)
+    if section:
+        body.append(section)
     first = re.search(r"^#\s+(.*)$", path.read_text(), flags=re.MULTILINE)
     name = html.escape(title or (first.group(1) if first else path.stem))
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{name}</title>'
