@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from dynamics.gearbox import load_gearbox
-from dynamics.periodic import sweep
+from dynamics.periodic import continuation, shoot, sweep
 from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period
 from studies.response import SWEEP_OPTIONS
 
@@ -74,3 +74,20 @@ def test_the_run_up_jump_is_confirmed_by_time_marching(sweeps):
         x = flow(x)
     error = np.abs(flow.mesh_forces(x) - flow.mesh_forces(up.orbits[2].state)).max() / flow.force_scale
     assert error < 1e-6  # measured 1e-13 after 800 periods (4e-8 after 400)
+
+
+def test_continuation_finds_the_fold_where_the_lower_branch_ends(sweeps):
+    # the lower branch loses contact from about 3605 rpm (grazing) and turns back at a fold (a multiplier through
+    # +1) just past 3614 rpm, between the run-up's last low speed (3600) and its jump speed (3625)
+    sf, up, _ = sweeps
+    start = up.orbits[1]  # 3600 rpm, lower
+    second = shoot(sf, start.state, 3605.0, sf.reference.scale, batched=True, jacobian=sf.tangent)
+    change = float(np.linalg.norm((second.state - start.state) / sf.reference.scale))
+    branch = continuation(sf, start, sf.reference.scale, p_min=3550.0, p_max=3650.0, ds=1.0, ds_min=1e-3,
+                          ds_max=30.0, parameter_scale=5.0, state_weight=1.0 / change, max_points=40, batched=True,
+                          jacobian=sf.tangent)
+    folds = branch.folds()
+    assert folds.size >= 1 and 3610.0 < folds[0] < 3620.0  # measured 3614.81
+    kinds = [(kind, p) for _, kind, p in branch.events]
+    assert kinds and kinds[0][0] == "fold" and 3610.0 < kinds[0][1] < 3620.0  # measured 3614.75
+    assert branch.orbits[0].stable and not branch.orbits[-1].stable
