@@ -12,7 +12,7 @@ import pytest
 from dynamics.gearbox import load_gearbox
 from dynamics.integrate import run_kernel
 from dynamics.lubrication import TabulatedLubrication
-from dynamics.steady_state import gear_flow, steady_orbit, steps_per_period
+from dynamics.steady_state import SpeedFlow, gear_flow, steady_orbit, steps_per_period
 from tests.dynamics.test_out_of_box import FilmModel
 
 SIMPLE = "examples/simple_planetary.toml"
@@ -66,3 +66,24 @@ def test_steps_per_period_rounds_the_simulate_step_to_a_whole_fraction():
     assert flow.dt <= 2.7768e-6 and abs(flow.dt * n - flow.period) < 1e-15
     with pytest.raises(ValueError, match="steps must be at least 8"):
         gear_flow(gearbox, 3000.0, 100.0, steps=4)
+
+
+@pytest.mark.parametrize("path", [None, SIMPLE])
+def test_a_speed_range_is_not_rebuilt_and_equals_the_full_build(path):
+    # K (centripetal, quadratic in the carrier speed), C (gyroscopic, linear) and f_ext by quadratic interpolation
+    # of three built speeds, exact up to rounding; the mesh frequency and the friction table at the speed
+    gearbox = load_gearbox(path)
+    ref = gear_flow(gearbox, 2000.0, 100.0, steps=200)
+    speeds = SpeedFlow(gearbox, 100.0, ref)
+    for n in (2345.6, 5900.0):  # inside and beyond the built speeds (2000, 2500, 3000)
+        fast, full = speeds.at(n), gear_flow(gearbox, n, 100.0, steps=200, scale=ref.scale)
+        for name in ("K", "C", "fext"):
+            a, b = getattr(fast.arrays, name), getattr(full.arrays, name)
+            assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()  # measured 7e-15
+        assert fast.arrays.fm == full.arrays.fm and np.array_equal(fast.arrays.mutab, full.arrays.mutab)
+        assert np.array_equal(fast.static_force, full.static_force)
+        x = full.x_static
+        assert np.abs((fast(x) - full(x)) / ref.scale).max() < 1e-11  # measured 5.5e-13
+    assert not speeds.rebuild
+    lubricated = SpeedFlow(gearbox, 100.0, ref, lubrication=TabulatedLubrication(FilmModel(), out_of_box="clip"))
+    assert lubricated.rebuild  # film tables depend on speed: built in full
