@@ -27,8 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from dynamics.gearbox import load_gearbox  # noqa: E402
 from dynamics.integrate import run_kernel  # noqa: E402
 from dynamics.lubrication import TabulatedLubrication  # noqa: E402
-from dynamics.periodic import shoot, sweep  # noqa: E402
-from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period  # noqa: E402
+from dynamics.periodic import sweep  # noqa: E402
+from dynamics.steady_state import SpeedFlow, gear_flow, steady_orbit, steps_per_period  # noqa: E402
 from studies.response import SWEEP_OPTIONS, frequency_response  # noqa: E402
 
 
@@ -153,7 +153,7 @@ def check(torque: float) -> list[dict]:
         for lub in (None, TabulatedLubrication(FilmModel(), out_of_box="clip")):
             for n in speeds:
                 flow = gear_flow(gb, n, torque, lubrication=lub)
-                orbit = shoot(flow, flow.x_static, n, flow.scale, batched=True)
+                orbit = steady_orbit(flow)  # the variational monodromy where dry
                 periods = 600
                 q0 = flow.x_static[: flow.n_dof]
                 F = run_kernel(flow.arrays, q0, np.zeros(flow.n_dof), flow.dt, periods * flow.steps,

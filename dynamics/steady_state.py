@@ -210,9 +210,10 @@ class SpeedFlow:
 
 def steady_orbit(flow: GearFlow, x0=None, *, tol: float = 1e-9, march: int = 0) -> PeriodicOrbit:
     """The periodic steady state of a gear flow by shooting (:func:`dynamics.periodic.shoot`), from x0 (default
-    the static start state) marched ``march`` periods first; its multipliers from the finite-difference monodromy.
+    the static start state) marched ``march`` periods first; the monodromy from :meth:`GearFlow.tangent`
+    (variational equations where dry, differences where lubricated), at the orbit itself.
     """
     x = flow.x_static if x0 is None else np.asarray(x0, dtype=float)
     for _ in range(int(march)):
         x = flow(x)
-    return shoot(flow, x, flow.speed_rpm, flow.scale, tol=tol, batched=True)
+    return shoot(flow, x, flow.speed_rpm, flow.scale, tol=tol, batched=True, jacobian=lambda y, p: flow.tangent(y))
