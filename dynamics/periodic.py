@@ -69,6 +69,7 @@ class PeriodicOrbit:
     iterations: int  #: Newton iterations
     flows: int  #: flow evaluations spent (one per state, batched or not)
     monodromy: np.ndarray | None = field(default=None, repr=False)  #: M at the orbit (finite differences)
+    tangents: int = 0  #: monodromies from a ``jacobian`` (the variational equations) spent
 
     @property
     def stable(self) -> bool:
@@ -85,7 +86,7 @@ class _Counter:
     """The flow, called one state at a time or batched, with a count of the states it advanced."""
 
     def __init__(self, flow: Callable, batched: bool):
-        self.flow, self.batched, self.count = flow, batched, 0
+        self.flow, self.batched, self.count, self.tangents = flow, batched, 0, 0
 
     def __call__(self, x: np.ndarray, p: float) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -149,7 +150,8 @@ def floquet_multipliers(M: np.ndarray) -> np.ndarray:
 
 
 def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: int = 25, batched: bool = False,
-          central: bool = False, with_monodromy: bool = True, monodromy_guess=None) -> PeriodicOrbit:
+          central: bool = False, with_monodromy: bool = True, monodromy_guess=None, jacobian: Callable | None = None,
+          reuse_distance: float = 0.0, contraction: float = 0.3) -> PeriodicOrbit:
     """Periodic orbit near x0 by damped Newton shooting on r(x) = flow(x, p) - x.
 
     Each iteration solves ``(M - I) dx = -r`` with M by finite differences (:func:`monodromy`) and halves the step
@@ -171,6 +173,15 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
     monodromy_guess : ndarray, optional
         An M to start from (e.g. the last orbit's in a sweep): Newton then runs on it with Broyden's updates and
         takes a finite-difference M only where a step reduces the residual by less than 0.3.
+    jacobian : callable, optional
+        ``jacobian(x, p) -> (flow(x, p), M)``: the monodromy from another source (e.g. the variational equations,
+        :mod:`dynamics.variational`), used wherever a finite-difference M would be taken.
+    reuse_distance : float
+        The last M computed (and its Broyden updates) is kept as the orbit's monodromy when it was computed at a
+        state within this scaled max-norm distance of the orbit (0: only at the orbit itself, as before).
+    contraction : float
+        A step with a guessed or updated M must reduce the scaled residual below this fraction of the last, else
+        a fresh M is taken there (lower it where a fresh M is cheap, as from ``jacobian``).
 
     Raises
     ------
@@ -178,7 +189,7 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
         No convergence within ``max_iter`` iterations, or a singular M - I (names the residual and iterations).
     """
     fl = flow if isinstance(flow, _Counter) else _Counter(flow, batched)
-    start = fl.count
+    start, start_tangents = fl.count, fl.tangents
     x = np.array(x0, dtype=float)
     s = _check_scale(scale, x.size)
     if not (tol > 0 and max_iter >= 1):
@@ -188,24 +199,22 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
     res = float(np.max(np.abs(r / s)))
     M = None if monodromy_guess is None else np.array(monodromy_guess, dtype=float)
     fresh = False  # M is a finite-difference monodromy at the current x (not a guess or a Broyden update)
+    x_m = None  # where M was last computed here (a guess was not)
     for it in range(max_iter + 1):
         if res <= tol:
-            if (with_monodromy and not fresh) or M is None:
-                M = _monodromy(fl, x, p, s, x1, central)
-            return PeriodicOrbit(x, float(p), floquet_multipliers(M), res, it, fl.count - start, M)
+            near = fresh or (x_m is not None and float(np.max(np.abs((x - x_m) / s))) <= reuse_distance)
+            if (with_monodromy and not near) or M is None:
+                M = _fresh_monodromy(fl, x, p, s, x1, central, jacobian)
+            return PeriodicOrbit(x, float(p), floquet_multipliers(M), res, it, fl.count - start, M,
+                                 fl.tangents - start_tangents)
         if it == max_iter:
             break
         if M is None:
-            M, fresh = _monodromy(fl, x, p, s, x1, central), True
-        try:
-            dx = np.linalg.solve(M - np.eye(x.size), -r)
-        except np.linalg.LinAlgError as exc:
-            raise ShootingError(f"shooting: M - I is singular at iteration {it} (residual {res:.3g}); a multiplier "
-                                f"is at +1 (a fold): use continuation", res, it) from exc
-        xn, x1n, rn, resn = _line_search(fl, p, s, x, dx, res)
-        if not fresh and not resn < 0.3 * res:
-            # the guessed (or updated) M did not contract well enough: a finite-difference M here, and retry
-            M, fresh = _monodromy(fl, x, p, s, x1, central), True
+            M, fresh, x_m = _fresh_monodromy(fl, x, p, s, x1, central, jacobian), True, x.copy()
+        xn, x1n, rn, resn = _line_search(fl, p, s, x, _newton_direction(M, r, res, it), res)
+        if not fresh and not resn < contraction * res:
+            # the guessed (or updated) M did not contract well enough: a fresh M here, and retry
+            M, fresh, x_m = _fresh_monodromy(fl, x, p, s, x1, central, jacobian), True, x.copy()
             continue
         if not fresh:  # Broyden's rank-one update of M - I with the step taken (Dennis and Schnabel 1996, 8.1)
             step = xn - x
@@ -215,6 +224,23 @@ def shoot(flow: Callable, x0, p: float, scale, *, tol: float = 1e-9, max_iter: i
         x, x1, r, res = xn, x1n, rn, resn
     raise ShootingError(f"shooting did not converge in {max_iter} Newton iterations: scaled residual {res:.3g} > "
                         f"tol {tol:.3g}; start nearer the orbit (march longer) or raise max_iter", res, max_iter)
+
+
+def _fresh_monodromy(fl, x, p, s, x1, central, jacobian):
+    """M at x: from ``jacobian`` where given (counted as a tangent), else by differences of the flow."""
+    if jacobian is None:
+        return _monodromy(fl, x, p, s, x1, central)
+    fl.tangents += 1
+    return np.asarray(jacobian(x, p)[1], dtype=float)
+
+
+def _newton_direction(M, r, res, it):
+    """The Newton step of (M - I) dx = -r; a singular M - I is a multiplier at +1."""
+    try:
+        return np.linalg.solve(M - np.eye(r.size), -r)
+    except np.linalg.LinAlgError as exc:
+        raise ShootingError(f"shooting: M - I is singular at iteration {it} (residual {res:.3g}); a multiplier "
+                            f"is at +1 (a fold): use continuation", res, it) from exc
 
 
 def _line_search(fl, p, s, x, dx, res):
@@ -264,6 +290,10 @@ class Branch:
     #: ``sweep`` only: indices where the followed orbit was lost and the state jumped to another attractor
     jumps: tuple[int, ...] = ()
     flows: int = 0  #: flow evaluations spent in all
+    tangents: int = 0  #: monodromies from a ``jacobian`` spent in all
+    #: ``sweep`` only: indices where the state marched to an attractor that is not a period-one orbit (shooting
+    #: from it found an unstable one, which is recorded; the next parameter starts from the marched state)
+    other_attractor: tuple[int, ...] = ()
 
     @property
     def parameters(self) -> np.ndarray:
@@ -301,13 +331,18 @@ def _events(orbits, band: float) -> tuple:
     return tuple(out)
 
 
-def _scaled_jacobian(fl, u, s, sw, ps, x1=None):
+def _scaled_jacobian(fl, u, s, sw, ps, x1=None, jacobian=None):
     """G(u) and its Jacobian [S^-1 (M - I) Sw, S^-1 dflow/dp ps] in the unknowns u = (x / sw, p / ps); the
     residual G = (flow(x) - x) / s."""
     n = s.size
     x, p = u[:n] * sw, u[n] * ps
-    x1 = fl(x, p) if x1 is None else x1
-    M = _monodromy(fl, x, p, s, x1)
+    if jacobian is not None:
+        fl.tangents += 1
+        x1, M = jacobian(x, p)
+        x1, M = np.asarray(x1, dtype=float), np.asarray(M, dtype=float)
+    else:
+        x1 = fl(x, p) if x1 is None else x1
+        M = _monodromy(fl, x, p, s, x1)
     h = np.finfo(float).eps ** 0.5 * max(abs(p), ps)
     dfdp = (fl(x, p + h) - x1) / h
     J = np.empty((n, n + 1))
@@ -349,7 +384,7 @@ def _correct(fl, u_pred, t, J, s, sw, ps, tol, max_iter):
 def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p_max: float, ds: float = 0.02,
                  ds_min: float = 1e-5, ds_max: float = 0.2, direction: int = 1, max_points: int = 400,
                  parameter_scale: float = 1.0, state_weight: float = 1.0, tol: float = 1e-9, max_iter: int = 8,
-                 batched: bool = False, band: float = 1e-3) -> Branch:
+                 batched: bool = False, band: float = 1e-3, jacobian: Callable | None = None) -> Branch:
     """Follow a branch of periodic orbits in p by pseudo-arclength continuation, through its folds.
 
     Predictor: a step ds along the unit tangent of the branch in the scaled unknowns (x / scale, p /
@@ -381,6 +416,8 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
         Orbits with a multiplier modulus within ``band`` of 1 are not used to place changes of stability: a
         fixed-step flow across contact kinks has multipliers accurate to O(step) only, and near a bifurcation
         that error decides the side (1e-3 for the gear pair at 1000 steps per period).
+    jacobian : callable, optional
+        ``jacobian(x, p) -> (flow(x, p), M)`` for the monodromy at each orbit (see :func:`shoot`).
     """
     if direction not in (1, -1):
         raise ValueError(f"direction must be +1 or -1, {direction!r} was given")
@@ -395,7 +432,7 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
         raise ValueError(f"state_weight must be positive and finite, {state_weight!r} was given")
     sw = s / state_weight
     u = np.append(orbit.state / sw, orbit.parameter / ps)
-    _, J, _ = _scaled_jacobian(fl, u, s, sw, ps)
+    _, J, _ = _scaled_jacobian(fl, u, s, sw, ps, jacobian=jacobian)
     t0 = np.zeros(n + 1)
     t0[n] = direction
     t = _tangent(J, t0)
@@ -409,7 +446,7 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
                 break
             continue
         u, x1, iters = got
-        _, J, M = _scaled_jacobian(fl, u, s, sw, ps, x1)
+        _, J, M = _scaled_jacobian(fl, u, s, sw, ps, x1, jacobian)
         p = u[n] * ps
         orbits.append(PeriodicOrbit(u[:n] * sw, float(p), floquet_multipliers(M), 0.0, iters, fl.count, M))
         t = _tangent(J, t)
@@ -417,7 +454,7 @@ def continuation(flow: Callable, orbit: PeriodicOrbit, scale, *, p_min: float, p
             break
         ds = min(ds * 1.5, ds_max) if iters <= 5 else ds
     orbits_t = tuple(orbits)
-    return Branch(orbits_t, _events(orbits_t, band), (), fl.count)
+    return Branch(orbits_t, _events(orbits_t, band), (), fl.count, fl.tangents)
 
 
 def _settle(fl, x, p, s, tol, max_periods):
@@ -430,8 +467,24 @@ def _settle(fl, x, p, s, tol, max_periods):
     return x, max_periods
 
 
+def _from_last(fl, start, p, s, guess, options):
+    """Shooting from ``start`` with the last orbit's M; with a ``jacobian``, once more from a fresh M if that
+    fails; None if it does not converge."""
+    guesses = [guess] if guess is not None else []
+    if options["jacobian"] is not None and guesses:
+        guesses.append(None)
+    for g in guesses or [None]:
+        try:
+            return shoot(fl, start, p, s, monodromy_guess=g, **options)
+        except ShootingError:
+            pass
+    return None
+
+
 def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, max_settle: int = 2000,
-          tol: float = 1e-9, batched: bool = False, jump_ratio: float | None = None, band: float = 1e-3) -> Branch:
+          tol: float = 1e-9, batched: bool = False, jump_ratio: float | None = None, band: float = 1e-3,
+          jacobian: Callable | None = None, secant: bool = False, reuse_distance: float = 0.0,
+          contraction: float = 0.3, max_iter: int = 25, settle_start: bool = True) -> Branch:
     """Emulate a slow run-up or run-down: at each parameter, the steady state reached from the last one's orbit.
 
     At each parameter, Newton shooting starts from the previous orbit. If it fails or lands on an unstable orbit
@@ -441,12 +494,21 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
     jump when it is more than ``jump_ratio`` times farther (scaled max-norm) from the previous orbit than that one
     was from its predecessor (Newton can land on the other stable branch directly; on a coarse grid a steep
     resonance flank also trips it, so it is off by default). Newton starts from the last orbit's monodromy
-    (Broyden's updates, :func:`shoot`).
+    (Broyden's updates, :func:`shoot`); with a ``jacobian``, a failed start is retried once from a fresh monodromy
+    before the state is marched.
 
     Parameters
     ----------
-    flow, scale, batched, tol :
+    flow, scale, batched, tol, jacobian, reuse_distance, contraction :
         See :func:`shoot`; ``band`` see :func:`continuation`.
+    max_iter : int
+        Newton iterations allowed from the last orbit before the state is marched instead (a lost orbit).
+    settle_start : bool
+        March x0 until settled before the first shooting (else shoot from x0 directly and march only if that
+        fails or finds an unstable orbit).
+    secant : bool
+        Start Newton from the secant extrapolation of the last two orbits (not across a jump) instead of the last
+        orbit (Seydel 2010, ch. 4.4: the secant predictor).
     x0 : ndarray
         Start state at the first parameter (marched until settled first).
     parameters : sequence of float
@@ -457,22 +519,34 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
     if len(ps) < 1:
         raise ValueError("parameters must hold at least one value")
     s = _check_scale(scale, len(np.asarray(x0)))
-    x, _ = _settle(fl, np.asarray(x0, dtype=float), ps[0], s, settle_tol, max_settle)
-    orbits, jumps, last_step = [], [], None
+    x = np.asarray(x0, dtype=float)
+    if settle_start:
+        x, _ = _settle(fl, x, ps[0], s, settle_tol, max_settle)
+    orbits, jumps, other, last_step = [], [], [], None
     for i, p in enumerate(ps):
         orbit, jumped = None, False
-        try:
-            orbit = shoot(fl, x, p, s, tol=tol, monodromy_guess=orbits[-1].monodromy if orbits else None)
-        except ShootingError:
-            orbit = None
+        start = x
+        if secant and len(orbits) >= 2 and (not jumps or jumps[-1] < i - 1) and ps[i - 1] != ps[i - 2]:
+            start = x + (p - ps[i - 1]) / (ps[i - 1] - ps[i - 2]) * (x - orbits[-2].state)
+        orbit = _from_last(fl, start, p, s, orbits[-1].monodromy if orbits else None,
+                           {"tol": tol, "jacobian": jacobian, "reuse_distance": reuse_distance,
+                            "contraction": contraction, "max_iter": max_iter})
+        settled = None
         if orbit is None or not orbit.stable:
-            jumped = i > 0
-            xs, _ = _settle(fl, x, p, s, settle_tol, max_settle)
+            lost = orbit is None
+            settled, _ = _settle(fl, x, p, s, settle_tol, max_settle)
             try:
-                orbit = shoot(fl, xs, p, s, tol=tol)
+                orbit = shoot(fl, settled, p, s, tol=tol, jacobian=jacobian, reuse_distance=reuse_distance,
+                              contraction=contraction)
             except ShootingError as exc:  # the attractor reached is not a period-one orbit (or not settled)
                 raise ShootingError(f"sweep at parameter {p:.6g}: no period-one orbit after the march ({exc})",
                                     exc.residual, exc.iterations) from exc
+            step = float(np.max(np.abs((orbit.state - x) / s)))
+            # Newton from the last orbit may stop short of a branch that goes on (max_iter): the march then
+            # returns to that branch, within a few of the last steps of it, and there was no jump
+            jumped = i > 0 and not (lost and last_step is not None and step <= 3.0 * max(last_step, tol))
+            if not orbit.stable:
+                other.append(i)
         step = float(np.max(np.abs((orbit.state - x) / s))) if i > 0 else None
         if (jump_ratio is not None and not jumped and step is not None and last_step is not None
                 and step > jump_ratio * max(last_step, tol)):
@@ -481,6 +555,7 @@ def sweep(flow: Callable, x0, parameters, scale, *, settle_tol: float = 1e-3, ma
             jumps.append(i)
         last_step = step
         orbits.append(orbit)
-        x = orbit.state
+        # from an attractor that is not a period-one orbit the next parameter starts from the marched state
+        x = orbit.state if orbit.stable or settled is None else settled
     orbits_t = tuple(orbits)
-    return Branch(orbits_t, _events(orbits_t, band), tuple(jumps), fl.count)
+    return Branch(orbits_t, _events(orbits_t, band), tuple(jumps), fl.count, fl.tangents, tuple(other))
