@@ -284,6 +284,23 @@ def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive,
     (F [N] >= 0, cell n and weight t of the load position s = n + t on the w grid, flank as
     :func:`_film_contact`)
     """
+    return _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_back,
+                       _start_cell(w, w0, fexp, m, nw - 1))
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _start_cell(w, w0, fexp, m, top):
+    """The cell floor(log(w / w0) / dlw) of load w [N/m] on mesh m's w grid, clamped to [0, top]: where the walk
+    of :func:`_film_read` starts (0 for w <= w0, an entering pair's w = 0 included)."""
+    if w > w0 and top > 0:
+        return min(int(math.log(w * fexp[m, 1]) * fexp[m, 2]), top)
+    return 0
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_back, n):
+    """:func:`_film_read` with the walk starting at cell ``n`` (:func:`_start_cell` of the previous step's load,
+    which the kernel computes once per step for its four stages); returns what it returns."""
     h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
     flank = 1
     c0 = c_drive
@@ -294,9 +311,7 @@ def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive,
             return 0.0, 0, 0.0, 0
     kinv = 1.0 / k
     top = nw - 1
-    n = 0
-    if w > w0 and top > 0:
-        n = min(int(math.log(w * fexp[m, 1]) * fexp[m, 2]), top)
+    if n > 0:
         h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
     while n > 0 and fnode[m, n] * kinv - h_n > c0:
         n -= 1
@@ -318,7 +333,7 @@ def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive,
     return k * (p + dh * t), n, t, flank
 
 
-@nb.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _film_at(film, tm, i, i1, f, n, g, nw, col):
     """Column ``col`` of the film table ``film[tm]`` read bilinearly at x nodes i, i1 (weight f) and load cell n,
     weight g (as :func:`_at` at s = n + g)."""
@@ -328,7 +343,7 @@ def _film_at(film, tm, i, i1, f, n, g, nw, col):
     return lo * (1 - g) + up * g
 
 
-@nb.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _cell_root(a, p, dh, y, e_half):
     """Root t in [0, 1] of phi(t) = a exp(y t) - p - dh t, given phi(0) <= 0 < phi(1) [-].
 
@@ -370,7 +385,7 @@ def _lubricated_pair_newton(hctab, cotab, fwtab, fexp, sqtab, prm, wgrid, m, x, 
                        cf, sw, nw), spring, _at(fwtab, m, ci, ci1, cf, sw, nw)
 
 
-@nb.njit(cache=True, fastmath=_FAST)
+@nb.njit(cache=True, fastmath=_FAST, inline="always")
 def _pair_force(spring, flank, co, k, dd, w, fexp, sqtab, prm, m, ci, ci1, cf, sw, nw):
     """Contact force [N] of a lubricated pair from its spring force [N], flank and film compliance co [m/N], at
     tooth stiffness k [N/m], deflection rate dd [m/s] and previous load w [N/m]: the damping acts on the series
@@ -430,8 +445,13 @@ def _mesh_deflection(m, t, q, v, hidx, hval, nh, doff):
     return d, dd
 
 
-@nb.njit(cache=True, fastmath=_FAST)
-def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None):
+@nb.njit(cache=True, fastmath=_FAST, _nrt=False)
+def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wcell=None):
+    """The accelerations ``acc`` [m/s^2] at (t, q, v), the mesh forces ``force`` [N] and the pairs' loads per width
+    ``wnew`` [N/m]; ``wcell`` (optional): the cells :func:`_start_cell` of the loads ``wstate`` (:func:`_start_cells`,
+    the same in the four stages of a step), else computed here. Compiled without reference counting (``_nrt=False``:
+    it allocates nothing, and the counting of its many array reads cost 14 % of the dry loop, 20 % of the
+    lubricated one); the film helpers are inlined into it (``inline="always"``)."""
     minv, ptr, idx, kval, cval, fext = s_.minv, s_.ptr, s_.idx, s_.kval, s_.cval, s_.fext
     hidx, hval, g0, g1, prm, fm = s_.hidx, s_.hval, s_.g0, s_.g1, s_.prm, s_.fm
     ktab, rtab, mutab, wgrid = s_.ktab, s_.rtab, s_.mutab, s_.wgrid
@@ -485,8 +505,12 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None):
                     else:  # the read, written out: a call per pair cost half the dry loop (docs/coupling.md)
                         ci, ci1, cf = _cell(x, x0, dx, nx)
                         tm, nw = fmap[m], int(wgrid[m, 2])
-                        spring, n, g, flank = _film_read(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 0],
-                                                         wgrid[m, 1], nw, k, d - hb - e, -d - hb - e, w)
+                        if wcell is not None:
+                            n0 = wcell[m, j]
+                        else:
+                            n0 = _start_cell(w, wgrid[m, 0], fexp, m, nw - 1)
+                        spring, n, g, flank = _film_solve(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 1], nw,
+                                                          k, d - hb - e, -d - hb - e, n0)
                         fw = _film_at(film, tm, ci, ci1, cf, n, g, nw, 2)
                         f = _pair_force(spring, flank, _film_at(film, tm, ci, ci1, cf, n, g, nw, 1), k, dd, w, fexp,
                                         sqtab, prm, m, ci, ci1, cf, n + g, nw)
@@ -543,7 +567,7 @@ def _count_loads(t, s_, wstate, counts, extremes):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, w, doff=None):
+def _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, w, doff=None, wcell=None):
     """Stages 2-4 of the classical RK4 step from (q, v, z) at t, given the first stage's acceleration k1v, and the
     update of q and v in place; ``w`` holds the work arrays. Returns (bad, z after the step): bad when a
     displacement left the 10 mm bound or a velocity became non-finite (z not advanced then)."""
@@ -556,19 +580,19 @@ def _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, w, doff=None)
         qt[i] = q[i] + 0.5 * dt * v[i]
         vt[i] = v[i] + 0.5 * dt * k1v[i]
     z2 = qt[lc]
-    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k2v, ftmp, wtmp, -load_integral * (z + 0.5 * dt * z1), sqtab, doff)
+    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k2v, ftmp, wtmp, -load_integral * (z + 0.5 * dt * z1), sqtab, doff, wcell)
     for i in range(nd):
         k2q[i] = vt[i]
         qt[i] = q[i] + 0.5 * dt * vt[i]
         vt[i] = v[i] + 0.5 * dt * k2v[i]
     z3 = qt[lc]
-    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k3v, ftmp, wtmp, -load_integral * (z + 0.5 * dt * z2), sqtab, doff)
+    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k3v, ftmp, wtmp, -load_integral * (z + 0.5 * dt * z2), sqtab, doff, wcell)
     for i in range(nd):
         k3q[i] = vt[i]
         qt[i] = q[i] + dt * vt[i]
         vt[i] = v[i] + dt * k3v[i]
     z4 = qt[lc]
-    _rhs(t + dt, qt, vt, s_, wstate, k4v, ftmp, wtmp, -load_integral * (z + dt * z3), sqtab, doff)
+    _rhs(t + dt, qt, vt, s_, wstate, k4v, ftmp, wtmp, -load_integral * (z + dt * z3), sqtab, doff, wcell)
     bad = False
     for i in range(nd):
         q[i] += dt / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + vt[i])
@@ -598,6 +622,18 @@ def _carry_loads(tn, s_, wstate, wnew, phase_prev):
         phase_prev[m] = ph
 
 
+@nb.njit(cache=True, fastmath=_FAST)
+def _start_cells(s_, wstate, wcell):
+    """:func:`_start_cell` of every pair's load of the previous step on a lubricated mesh, into ``wcell``
+    (nm, 4): computed once per step, read by the four stages (their loads ``wstate`` are the same)."""
+    prm, wgrid, fexp = s_.prm, s_.wgrid, s_.fexp
+    for m in range(prm.shape[0]):
+        if prm[m, P_LUB] > 0.0:
+            top = int(wgrid[m, 2]) - 1
+            for j in range(MAX_PAIRS):
+                wcell[m, j] = _start_cell(wstate[m, j], wgrid[m, 0], fexp, m, top)
+
+
 @nb.njit(cache=True)
 def _work(nd, nm):
     """Work arrays of :func:`_stages`: k1q, k2q, k2v, k3q, k3v, k4v, qt, vt (nd,), ftmp (nm,), wtmp (nm, 4)."""
@@ -616,7 +652,9 @@ def _start_phases(prm):
 
 @nb.njit(cache=True, fastmath=_FAST)
 def _run(q0, v0, dt, n_steps, n_skip, stride, s_, Q, V, A, F, load_integral, z0, counts, extremes, count, sqtab,
-         doff=None):
+         doff=None, wcell=None):
+    """The steps of :func:`run_kernel`; ``wcell`` (nm, 4) int64 receives the lubricated pairs' start cells
+    (:func:`_start_cells`), None where no pair reads a film (numba then compiles the kernel without them)."""
     nd = q0.size
     nm = s_.hidx.shape[0]
     q = q0.copy()
@@ -627,13 +665,15 @@ def _run(q0, v0, dt, n_steps, n_skip, stride, s_, Q, V, A, F, load_integral, z0,
     force = np.empty(nm)
     work = _work(nd, nm)
     phase_prev = _start_phases(s_.prm)
+    if wcell is not None:
+        _start_cells(s_, wstate, wcell)
     out = 0
     inv_stride = 1.0 / stride
     # integral state of the speed-controlled load: z' = u_load, force -load_integral z on the load DOF
     z = z0
     for step in range(n_steps):
         t = step * dt
-        _rhs(t, q, v, s_, wstate, k1v, force, wnew, -load_integral * z, sqtab, doff)
+        _rhs(t, q, v, s_, wstate, k1v, force, wnew, -load_integral * z, sqtab, doff, wcell)
         if count and step >= n_skip:
             _count_loads(t, s_, wstate, counts, extremes)
         if step >= n_skip and out < Q.shape[0]:
@@ -646,10 +686,12 @@ def _run(q0, v0, dt, n_steps, n_skip, stride, s_, Q, V, A, F, load_integral, z0,
                 F[out, m] += force[m] * inv_stride
             if (step - n_skip) % stride == stride - 1:
                 out += 1
-        bad, z = _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, work, doff)
+        bad, z = _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, work, doff, wcell)
         if bad:
             return step, out, z
         _carry_loads((step + 1) * dt, s_, wstate, wnew, phase_prev)
+        if wcell is not None:
+            _start_cells(s_, wstate, wcell)
     return -1, out, z
 
 
@@ -735,10 +777,12 @@ def run_kernel(arrays: KernelArrays, q0, v0, dt: float, n_steps: int, n_skip: in
         raise ValueError(f"load_counts must be an int64 array of shape {(nm, len(LOAD_COLUMNS))}, "
                          f"{counts.dtype} {counts.shape} was given")
     extremes = np.tile([np.inf, 0.0], (nm, 1)) if load_extremes is None else load_extremes
+    compiled = _compile(arrays)
+    read = not compiled.newton and bool(np.any((compiled.prm[:, P_LUB] > 0) & (compiled.prm[:, P_KCONST] <= 0)))
     failed, n, _ = _run(np.asarray(q0, float), np.asarray(v0, float), float(dt), int(n_steps), int(n_skip),
-                        int(stride), _compile(arrays), Q, V, A, F, float(arrays.load_integral),
+                        int(stride), compiled, Q, V, A, F, float(arrays.load_integral),
                         float(arrays.load_integral_state), counts, extremes, count, _squeeze_table(arrays),
-                        _offsets(arrays))
+                        _offsets(arrays), np.zeros((nm, MAX_PAIRS), dtype=np.int64) if read else None)
     if failed >= 0:
         raise InstabilityError(
             f"the time integration became numerically unstable at t = {failed * dt:.6g} s (step {failed}, "
