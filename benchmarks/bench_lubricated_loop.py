@@ -7,15 +7,26 @@ lubricated with the reference Newton solve on the tables (``contact_solve="newto
 in this kernel it runs through a function call per pair). Reports the medians over ``--repeats`` runs of the
 integration alone (``SimulationResult.timings``), the ratios lubricated / dry of both paths, the largest difference
 of the two paths' mesh forces, and one 242 x 242 ``scipy.linalg.lu_factor`` as the machine's reference time.
-Usage: ``.venv/bin/python benchmarks/bench_lubricated_loop.py [--repeats 7] [--duration 0.2]``.
+
+``--base DIR``: a checkout of the baseline code (e.g. ``git worktree add /tmp/base 60c910b``). Its kernel module
+``DIR/dynamics/integrate.py`` (numpy and numba only) is loaded beside this one, and its ``run_kernel`` integrates the
+same kernel arrays (dry and lubricated read, from :func:`dynamics.simulate.kernel_input`), interleaved with this
+tree's: the ratios new / baseline of both loops, CPU time of the integration (one thread: less sensitive to a
+loaded machine than wall time), and the largest difference of the mesh forces of the two trees.
+Usage: ``.venv/bin/python benchmarks/bench_lubricated_loop.py [--repeats 7] [--duration 0.2] [--base DIR]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+import shutil
 import statistics
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg
@@ -23,9 +34,11 @@ from threadpoolctl import threadpool_limits
 
 from doe.space import design_space
 from dynamics.gearbox import load_gearbox
+from dynamics.integrate import LOAD_COLUMNS, run_kernel
 from dynamics.kinematics import pairs_of
 from dynamics.lubrication import TabulatedLubrication
-from dynamics.simulate import simulate
+from dynamics.simulate import kernel_input, simulate, time_grid
+from dynamics.system import build_system
 from tehl_solver.variables import INPUTS
 
 
@@ -45,6 +58,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--duration", type=float, default=0.2)
+    parser.add_argument("--base", type=Path, default=None, help="checkout of the baseline code")
     args = parser.parse_args()
     gearbox = load_gearbox()
     lubricated = TabulatedLubrication({p: StandInFilm(design_space(gearbox, p).box(INPUTS)) for p in pairs_of(gearbox)},
@@ -76,7 +90,47 @@ def main() -> None:
         "relative_to_largest_mesh_force": float(difference / np.abs(forces["lubricated_newton"]).max()),
         "lu_factor_242_s": _lu_time(),
         "n_w": lubricated.n_w,
+        **({} if args.base is None else _against_base(gearbox, lubricated, args)),
     }, indent=2))
+
+
+def _against_base(gearbox, lubricated, args) -> dict:
+    """This tree's kernel and the baseline tree's on the same kernel arrays, interleaved: CPU-time medians, ratios
+    and the largest mesh-force difference of each loop (see the module docstring)."""
+    # an importable copy (numba's cache of the copy's kernels rebuilds them by importing the module by name)
+    folder = Path(tempfile.mkdtemp(prefix="bench-loop-base-"))
+    shutil.copy(args.base / "dynamics" / "integrate.py", folder / "tribodyn_base_integrate.py")
+    sys.path.insert(0, str(folder))
+    base = importlib.import_module("tribodyn_base_integrate")
+    runs = {}
+    for name, lub in (("dry", None), ("lubricated", lubricated)):
+        system = build_system(gearbox, 3000.0, 100.0, lubrication=lub)
+        geo = system.geometry
+        omega_c, f_mesh = geo.carrier_speeds(3000.0)["carrier"], geo.mesh_frequency(3000.0)
+        arrays, q0 = kernel_input(system, 100.0, omega_c, f_mesh, 0.01)
+        dt, _, _, stride, n_skip, n_steps = time_grid(system.model, omega_c, f_mesh, args.duration, 0.05, 48, 10, 48)
+        runs[name] = (arrays, q0, dt, n_steps, n_skip, stride)
+    kernels = {"new": run_kernel, "base": base.run_kernel}
+    cpu = {(loop, tree): [] for loop in runs for tree in kernels}
+    forces = {}
+    for repeat in range(args.repeats + 1):  # the first round compiles (or loads the cached kernels)
+        for loop, (arrays, q0, dt, n_steps, n_skip, stride) in runs.items():
+            for tree, kernel in kernels.items():
+                nm = arrays.H.shape[0]
+                counts = np.zeros((nm, len(LOAD_COLUMNS)), dtype=np.int64)
+                t0 = time.thread_time()
+                forces[loop, tree] = kernel(arrays, q0, np.zeros(q0.size), dt, n_steps, n_skip, stride,
+                                            load_counts=counts, load_extremes=np.tile([np.inf, 0.0], (nm, 1)))[3]
+                if repeat:
+                    cpu[loop, tree].append(time.thread_time() - t0)
+    med = {f"{loop}_{tree}": statistics.median(v) for (loop, tree), v in cpu.items()}
+    return {"base": str(args.base), "cpu_median_s": med,
+            "cpu_ratio_lubricated_to_dry": {tree: med[f"lubricated_{tree}"] / med[f"dry_{tree}"] for tree in kernels},
+            "cpu_ratio_new_to_base": {loop: med[f"{loop}_new"] / med[f"{loop}_base"] for loop in runs},
+            "max_mesh_force_difference_new_base_relative": {
+                loop: float(np.abs(forces[loop, "new"] - forces[loop, "base"]).max()
+                            / np.abs(forces[loop, "base"]).max()) for loop in runs},
+            "lu_factor_242_s_after": _lu_time()}
 
 
 def _lu_time(repeats: int = 21) -> float:
