@@ -144,7 +144,7 @@ class _Compiled(NamedTuple):
     fh0: np.ndarray  #: their h_c at the lightest load, (nt, nx) [m]
     fmap: np.ndarray  #: each mesh's film table, (nm,)
     fnode: np.ndarray  #: a lubricated mesh's pair force at the w grid's nodes, b w0 exp(n dlw), (nm, nw) [N]
-    fexp: np.ndarray  #: per mesh exp(dlw / 2), 1 / w0 [m/N], 1 / dlw and c_m / k_ref [s] (:func:`_node_forces`)
+    fexp: np.ndarray  #: per mesh exp(dlw / 2), 1 / w0 [m/N], 1 / dlw, c_m / k_ref [s], last load [N/m] (_node_forces)
     newton: bool  #: the lubricated pairs' reference Newton solve (:func:`_lubricated_pair`) instead of the read
 
 
@@ -547,8 +547,8 @@ def _count_loads(t, s_, wstate, counts, extremes):
             continue
         ph = s_.fm * t + prm[m, P_PHASE]
         ph = ph - math.floor(ph)
-        w0, dlw, nw = wgrid[m, 0], wgrid[m, 1], wgrid[m, 2]
-        w_top = w0 * math.exp(dlw * (nw - 1.0))  # the last node of the geometric grid
+        w0 = wgrid[m, 0]
+        w_top = s_.fexp[m, 4]  # the last node of the geometric grid, w0 exp(dlw (n_w - 1))
         for j in range(int(prm[m, P_NPAIR])):
             if (ph + j) * prm[m, P_PITCH] > prm[m, P_LEN]:
                 continue
@@ -844,13 +844,14 @@ def _film_tables(a: KernelArrays) -> tuple[np.ndarray, np.ndarray]:
 
 def _node_forces(wgrid: np.ndarray, prm: np.ndarray, nw: int) -> tuple[np.ndarray, np.ndarray]:
     """What the lubricated pairs read per mesh: the pair force b w0 exp(n dlw) [N] at each node n of the mesh's w
-    grid (zero past its n_w), and exp(dlw / 2), 1 / w0, 1 / dlw, c_m / k_ref (no divisions in the kernel)."""
+    grid (zero past its n_w), and exp(dlw / 2), 1 / w0, 1 / dlw, c_m / k_ref (no divisions in the kernel) and the
+    last node's load w0 exp(dlw (n_w - 1)) [N/m] (the load counters' bound, no exponential per step)."""
     fnode = np.zeros((wgrid.shape[0], nw))
-    fexp = np.zeros((wgrid.shape[0], 4))
+    fexp = np.zeros((wgrid.shape[0], 5))
     for m, (w0, dlw, n_w) in enumerate(wgrid):
         fnode[m, : int(n_w)] = prm[m, P_WIDTH] * w0 * np.exp(np.arange(int(n_w)) * dlw)
         fexp[m] = (math.exp(0.5 * dlw), 1.0 / w0 if w0 > 0 else 0.0, 1.0 / dlw if dlw > 0 else 0.0,
-                   prm[m, P_CM] / prm[m, P_KREF] if prm[m, P_KREF] > 0 else 0.0)
+                   prm[m, P_CM] / prm[m, P_KREF] if prm[m, P_KREF] > 0 else 0.0, w0 * math.exp(dlw * (n_w - 1.0)))
     return fnode, fexp
 
 
