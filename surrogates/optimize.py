@@ -1,0 +1,561 @@
+"""Constrained optimisation of an expensive function on Gaussian-process surrogates (Bayesian optimisation).
+
+The problem: minimise f(x) over a box, subject to bounds on constraint functions, ``lower_i <= g_i(x) <= upper_i``,
+where one evaluation of (f, g) is expensive (a dynamic run of a gearbox). Every function is modelled by a
+Gaussian process on the inputs scaled to the unit cube (scikit-learn's ``GaussianProcessRegressor``: a constant
+times an anisotropic Matern 5/2 kernel plus a fitted white-noise term, hyperparameters by maximum likelihood with
+restarts; outputs standardised). Each iteration adds a batch of q true evaluations:
+
+* one *exploitation* point: the minimum of the objective's posterior mean subject to the constraints' posterior
+  means, by SLSQP from the best candidates, inside a trust region around the best feasible evaluation (its
+  half-width doubles after a successful step and halves after a failed one, as in the trust-region management of
+  D. Eriksson et al., "Scalable global optimization via local Bayesian optimization", NeurIPS 2019);
+* q - 1 *exploration* points maximising the constrained expected improvement, EI(x) times the probability of
+  feasibility prod_i P(lower_i <= g_i(x) <= upper_i) (M. Schonlau, W. J. Welch, D. R. Jones, "Global versus local
+  search in constrained optimization of computer models", IMS Lecture Notes 34 (1998) 11-25; J. R. Gardner et al.,
+  "Bayesian optimization with inequality constraints", ICML 2014, Eq. 4), with the expected improvement of
+  D. R. Jones, M. Schonlau, W. J. Welch, "Efficient global optimization of expensive black-box functions",
+  J. Global Optim. 13 (1998) 455-492, Eq. 15. The batch is built by the "kriging believer" heuristic (D. Ginsbourger,
+  R. Le Riche, L. Carraro, "Kriging is well-suited to parallelize optimization", 2010): each chosen point is added
+  to the models with its posterior mean as a fantasy value before the next is chosen. While no evaluation is
+  feasible, the acquisition is the probability of feasibility alone (Gardner et al. 2014, section 3).
+
+Stopping: the evaluation budget; or, for ``patience`` iterations in a row, a largest constrained EI below
+``ei_tol`` times the range of the observed objective with the trust region at its smallest (or the exploitation
+point already evaluated); or no new point to evaluate. At the end the constrained minimum of the final posterior
+mean is evaluated by a true run (one evaluation is reserved for it) unless it is already one of the evaluated
+points. The reported optimum is always the best *feasible true evaluation*, never a surrogate prediction: the
+surrogate's prediction at that point is recorded beside it.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import scipy.optimize
+import scipy.stats
+import sklearn
+from scipy.stats import qmc
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+from threadpoolctl import threadpool_limits
+
+__all__ = ["Constraint", "OptimizationResult", "constrained_minimize", "expected_improvement",
+           "probability_of_feasibility", "fit_process"]
+
+_STD_FLOOR = 1e-12
+DUPLICATE_DISTANCE = 1e-6
+"""Distance in the unit cube below which a proposed point counts as an already evaluated one [-]."""
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """A constraint ``lower <= g(x) <= upper`` on one output of the evaluated function (either end may be None)."""
+
+    name: str
+    lower: float | None = None
+    upper: float | None = None
+
+    def __post_init__(self):
+        if self.lower is None and self.upper is None:
+            raise ValueError(f"constraint {self.name!r}: give lower, upper or both")
+        if self.lower is not None and self.upper is not None and not self.lower <= self.upper:
+            raise ValueError(f"constraint {self.name!r}: lower ({self.lower}) must not exceed upper ({self.upper})")
+
+    def satisfied(self, g: np.ndarray) -> np.ndarray:
+        """Whether each value meets the constraint (a NaN never does)."""
+        g = np.asarray(g, dtype=float)
+        ok = np.isfinite(g)
+        if self.lower is not None:
+            ok &= g >= self.lower
+        if self.upper is not None:
+            ok &= g <= self.upper
+        return ok
+
+    def violation(self, g: np.ndarray) -> np.ndarray:
+        """How far each value lies outside the bounds (0 inside) [units of g]."""
+        g = np.asarray(g, dtype=float)
+        low = np.maximum(self.lower - g, 0.0) if self.lower is not None else np.zeros_like(g)
+        high = np.maximum(g - self.upper, 0.0) if self.upper is not None else np.zeros_like(g)
+        return low + high
+
+
+@dataclass
+class OptimizationResult:
+    """The verified optimum and the record of the search.
+
+    ``x``, ``f`` and ``constraints`` are the values of a true evaluation (the history row ``index``); the
+    surrogates' prediction at that point when it was chosen is ``predicted_f`` +- ``predicted_f_std`` (NaN for a
+    point of the initial design). ``history`` has one row per true evaluation: ``evaluation`` (1, 2, ...),
+    ``iteration`` (0: initial design), ``kind`` (``initial``, ``given``, ``exploit``, ``explore``, ``verify``),
+    the inputs, ``f``, the constraint outputs, ``feasible``, ``failed`` (non-finite output), ``best_so_far`` (best
+    feasible f up to that row), ``predicted_f``, ``predicted_f_std``, ``acquisition`` and ``trust_radius``.
+    """
+
+    x: np.ndarray
+    f: float
+    constraints: dict
+    feasible: bool
+    index: int
+    predicted_f: float
+    predicted_f_std: float
+    history: pd.DataFrame
+    n_evaluations: int
+    stop_reason: str
+    settings: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """JSON-ready optimum, counts, stop reason and settings."""
+        return {"x": self.x.tolist(), "f": self.f, "constraints": self.constraints, "feasible": self.feasible,
+                "evaluation": int(self.history["evaluation"].iloc[self.index]), "predicted_f": self.predicted_f,
+                "predicted_f_std": self.predicted_f_std, "n_evaluations": self.n_evaluations,
+                "stop_reason": self.stop_reason, "settings": self.settings}
+
+
+def expected_improvement(mean, std, best: float) -> np.ndarray:
+    """Expected improvement below ``best`` of a normal prediction (Jones, Schonlau & Welch 1998, Eq. 15).
+
+    ``EI = (best - mu) Phi(z) + s phi(z)`` with ``z = (best - mu) / s``; ``max(best - mu, 0)`` where s = 0.
+    """
+    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+    s = np.maximum(std, _STD_FLOOR)
+    z = (best - mean) / s
+    ei = (best - mean) * scipy.stats.norm.cdf(z) + s * scipy.stats.norm.pdf(z)
+    return np.where(std > _STD_FLOOR, np.maximum(ei, 0.0), np.maximum(best - mean, 0.0))
+
+
+def probability_of_feasibility(mean, std, lower: float | None, upper: float | None) -> np.ndarray:
+    """P(lower <= g <= upper) for a normal prediction of g (Gardner et al. 2014, Eq. 3); an indicator where s = 0."""
+    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+    s = np.maximum(std, _STD_FLOOR)
+    hi = scipy.stats.norm.cdf((upper - mean) / s) if upper is not None else 1.0
+    lo = scipy.stats.norm.cdf((lower - mean) / s) if lower is not None else 0.0
+    return np.clip(hi - lo, 0.0, 1.0)
+
+
+def fit_process(U: np.ndarray, y: np.ndarray, *, seed: int = 0, n_restarts: int = 3,
+                kernel=None) -> GaussianProcessRegressor:
+    """A GP of y on unit-cube inputs U: constant x anisotropic Matern 5/2 + white noise, standardised outputs.
+
+    With ``kernel`` given (a fitted kernel) its hyperparameters are kept (no likelihood optimisation): the
+    fantasy refits of a batch. Length scales are bounded to [1e-2, 1e2] of the unit cube, the noise variance to
+    [1e-10, 1e-1] of the standardised output.
+    """
+    d = U.shape[1]
+    if kernel is None:
+        kernel = (ConstantKernel(1.0, (1e-3, 1e3)) * Matern(np.full(d, 0.3), (1e-2, 1e2), nu=2.5)
+                  + WhiteKernel(1e-6, (1e-10, 1e-1)))
+        gp = GaussianProcessRegressor(kernel, alpha=1e-10, normalize_y=True, n_restarts_optimizer=n_restarts,
+                                      random_state=seed)
+    else:
+        gp = GaussianProcessRegressor(kernel, alpha=1e-10, normalize_y=True, optimizer=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        gp.fit(U, y)
+    return gp
+
+
+class _Models:
+    """The GPs of the objective and of each constraint on the finite rows of the history."""
+
+    def __init__(self, U, F, G, constraints, seed, n_restarts, kernels=None):
+        self.constraints = constraints
+        self.f = fit_process(U, F, seed=seed, n_restarts=n_restarts, kernel=None if kernels is None else kernels[0])
+        self.g = [fit_process(U, G[:, i], seed=seed + 1 + i, n_restarts=n_restarts,
+                              kernel=None if kernels is None else kernels[1 + i]) for i in range(G.shape[1])]
+        self.U, self.F, self.G = U, F, G
+
+    def kernels(self):
+        return [self.f.kernel_] + [m.kernel_ for m in self.g]
+
+    def believe(self, u: np.ndarray, seed: int) -> _Models:
+        """The models with the posterior mean at u added as an observation, hyperparameters fixed."""
+        u = np.atleast_2d(u)
+        f_new = self.f.predict(u)
+        g_new = np.array([[m.predict(u)[0] for m in self.g]]) if self.g else np.zeros((1, 0))
+        return _Models(np.vstack([self.U, u]), np.concatenate([self.F, f_new]), np.vstack([self.G, g_new]),
+                       self.constraints, seed, 0, self.kernels())
+
+    def predict(self, U) -> tuple[np.ndarray, np.ndarray]:
+        return self.f.predict(np.atleast_2d(U), return_std=True)
+
+    def feasibility(self, U) -> np.ndarray:
+        pof = np.ones(np.atleast_2d(U).shape[0])
+        for c, m in zip(self.constraints, self.g, strict=True):
+            mu, sd = m.predict(np.atleast_2d(U), return_std=True)
+            pof *= probability_of_feasibility(mu, sd, c.lower, c.upper)
+        return pof
+
+    def mean_constraints(self, U) -> list[np.ndarray]:
+        return [m.predict(np.atleast_2d(U)) for m in self.g]
+
+
+def _best_feasible(F, feasible) -> float:
+    return float(np.min(F[feasible])) if np.any(feasible) else math.nan
+
+
+def _acquisition(models: _Models, best: float):
+    """Constrained EI (or the probability of feasibility while nothing is feasible) of unit-cube points."""
+    def acq(U):
+        pof = models.feasibility(U)
+        if not math.isfinite(best):
+            return pof
+        mu, sd = models.predict(U)
+        return expected_improvement(mu, sd, best) * pof
+    return acq
+
+
+def _maximise(acq, d: int, rng, anchors: np.ndarray, n_candidates: int, n_top: int = 5
+              ) -> tuple[np.ndarray, float]:
+    """Largest value of acq over the unit cube: random candidates and perturbations of the anchors, then three
+    rounds of Gaussian perturbations (standard deviation 0.05, 0.01, 0.002) of the best ``n_top`` (all
+    evaluations vectorised)."""
+    cand = [rng.random((n_candidates, d))]
+    for a in anchors:
+        cand.append(np.clip(a + 0.05 * rng.standard_normal((64, d)), 0.0, 1.0))
+    C = np.vstack(cand)
+    vals = acq(C)
+    for sd in (0.05, 0.01, 0.002):
+        top = C[np.argsort(vals)[::-1][:n_top]]
+        new = np.clip(np.repeat(top, 64, axis=0) + sd * rng.standard_normal((64 * len(top), d)), 0.0, 1.0)
+        C, vals = np.vstack([C, new]), np.concatenate([vals, acq(new)])
+    i = int(np.argmax(vals))
+    return C[i], float(vals[i])
+
+
+def _mean_minimum(models: _Models, centre: np.ndarray, radius: float, rng, n_candidates: int) -> np.ndarray:
+    """Minimum of the objective's posterior mean subject to the constraints' posterior means, in the box of
+    half-width ``radius`` about ``centre`` (unit cube): SLSQP from the best candidates by a penalised mean."""
+    d = centre.size
+    lo, hi = np.clip(centre - radius, 0.0, 1.0), np.clip(centre + radius, 0.0, 1.0)
+    C = np.vstack([centre, lo + (hi - lo) * rng.random((n_candidates, d))])
+    scale = max(float(np.std(models.F)), _STD_FLOOR)
+
+    def penalty(U):
+        out = np.zeros(np.atleast_2d(U).shape[0])
+        for c, g, col in zip(models.constraints, models.mean_constraints(U), models.G.T, strict=True):
+            out += c.violation(g) / max(float(np.std(col)), _STD_FLOOR)
+        return out
+
+    scores = models.f.predict(C) / scale + 1e3 * penalty(C)
+    cons = []
+    for i, c in enumerate(models.constraints):
+        if c.lower is not None:
+            cons.append({"type": "ineq", "fun": lambda u, i=i, c=c: models.mean_constraints(u)[i][0] - c.lower})
+        if c.upper is not None:
+            cons.append({"type": "ineq", "fun": lambda u, i=i, c=c: c.upper - models.mean_constraints(u)[i][0]})
+    best_u, best_s = C[int(np.argmin(scores))], float(np.min(scores))
+    for i in np.argsort(scores)[:3]:
+        res = scipy.optimize.minimize(lambda u: float(models.f.predict(u[None, :])[0]) / scale, C[i],
+                                      method="SLSQP", bounds=list(zip(lo, hi, strict=True)), constraints=cons,
+                                      options={"maxiter": 100})
+        u = np.clip(res.x, lo, hi)
+        s = float(models.f.predict(u[None, :])[0]) / scale + 1e3 * float(penalty(u)[0])
+        if s < best_s:
+            best_u, best_s = u, s
+    return best_u
+
+
+@dataclass
+class _Search:
+    """State of a search: the evaluated rows (unit-cube inputs) and the trust region."""
+
+    U: np.ndarray
+    F: np.ndarray
+    G: np.ndarray
+    rows: list
+    radius: float
+    quiet: int = 0
+
+    def ok(self) -> np.ndarray:
+        return np.isfinite(self.F) & np.all(np.isfinite(self.G), axis=1)
+
+    def feasible(self, constraints) -> np.ndarray:
+        ok = self.ok()
+        for i, c in enumerate(constraints):
+            ok &= c.satisfied(self.G[:, i])
+        return ok
+
+    def is_new(self, u, others=()) -> bool:
+        pts = np.vstack([self.U, *[np.atleast_2d(o) for o in others]]) if len(others) else self.U
+        return bool(pts.shape[0] == 0 or np.min(np.linalg.norm(pts - u, axis=1)) > DUPLICATE_DISTANCE)
+
+
+def _as_outputs(out, n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(f, G) from what ``evaluate`` returned: f alone (no constraints) or (f, G)."""
+    if isinstance(out, tuple):
+        f, g = out
+    else:
+        f, g = out, np.zeros((n, 0))
+    f = np.asarray(f, dtype=float).reshape(-1)
+    g = np.asarray(g, dtype=float).reshape(n, -1) if m else np.zeros((n, 0))
+    if f.shape != (n,) or g.shape != (n, m):
+        raise ValueError(f"evaluate must return f of shape ({n},) and constraints of shape ({n}, {m}); shapes "
+                         f"{f.shape} and {g.shape} were returned")
+    return f, g
+
+
+def _evaluate(search: _Search, evaluate, U_new, lo, hi, m, info: list[dict]) -> None:
+    """Run the true function on a batch (unit-cube rows) and append the rows to the search."""
+    U_new = np.atleast_2d(U_new)
+    f, g = _as_outputs(evaluate(lo + U_new * (hi - lo)), U_new.shape[0], m)
+    search.U = np.vstack([search.U, U_new])
+    search.F = np.concatenate([search.F, f])
+    search.G = np.vstack([search.G, g])
+    search.rows.extend(info)
+
+
+def _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial):
+    bounds = np.asarray(bounds, dtype=float)
+    if bounds.ndim != 2 or bounds.shape[0] != 2 or bounds.shape[1] < 1:
+        raise ValueError(f"bounds must have shape (2, d) (lower row, upper row), shape {bounds.shape} was given")
+    if not np.all(np.isfinite(bounds)) or np.any(bounds[1] <= bounds[0]):
+        raise ValueError(f"bounds must be finite with upper > lower in every column, {bounds.tolist()} was given")
+    for c in constraints:
+        if not isinstance(c, Constraint):
+            raise ValueError(f"constraints must be Constraint objects, {c!r} was given")
+    if int(batch_size) < 1:
+        raise ValueError(f"batch_size must be at least 1, {batch_size!r} was given")
+    if int(n_initial) < 2:
+        raise ValueError(f"n_initial must be at least 2, {n_initial!r} was given")
+    if int(max_evaluations) < int(n_initial) + 1:
+        raise ValueError(f"max_evaluations ({max_evaluations}) must exceed n_initial ({n_initial}): one evaluation "
+                         f"at least is left for the search and the verification")
+    return bounds
+
+
+def _row(kind, it, pred=(math.nan, math.nan), acq=math.nan, radius=math.nan) -> dict:
+    return {"iteration": it, "kind": kind, "predicted_f": float(pred[0]), "predicted_f_std": float(pred[1]),
+            "acquisition": float(acq), "trust_radius": float(radius)}
+
+
+def _propose(search: _Search, models: _Models, q: int, rng, it: int, n_candidates: int, constraints, seed: int,
+             ei_scale: float, ei_tol: float) -> tuple[list, list, float, bool]:
+    """A batch of at most q new unit-cube points, their history rows, the largest constrained EI relative to
+    ``ei_scale`` and whether the exploitation point was an evaluated one (the local search has converged).
+
+    With q = 1 the iterations alternate: exploitation on odd ones, expected improvement on even ones. An
+    exploration point whose acquisition is below ``0.01 ei_tol ei_scale`` (nothing left to expect there) is not
+    evaluated.
+    """
+    feas = search.feasible(constraints)
+    best = _best_feasible(search.F, feas)
+    picks, info, converged = [], [], False
+    if math.isfinite(best) and (q > 1 or it % 2 == 1):
+        centre = search.U[np.flatnonzero(feas)[np.argmin(search.F[feas])]]
+        u = _mean_minimum(models, centre, search.radius, rng, n_candidates)
+        if search.is_new(u):
+            picks.append(u)
+            info.append(_row("exploit", it, [v[0] for v in models.predict(u)], math.nan, search.radius))
+        else:
+            converged = True
+    anchors = search.U[np.argsort(np.where(feas, search.F, np.inf))[:3]]
+    believed, top = models, math.inf
+    for k in range(max(q - len(picks), 1)):
+        if k > 0 or picks:
+            believed = believed.believe(picks[-1], seed) if picks else believed
+        u, a = _maximise(_acquisition(believed, best), search.U.shape[1], rng, anchors, n_candidates)
+        if k == 0:
+            top = a / ei_scale if math.isfinite(best) else math.inf
+        if len(picks) >= q or (math.isfinite(best) and a < 0.01 * ei_tol * ei_scale):
+            break
+        if search.is_new(u, picks):
+            picks.append(u)
+            info.append(_row("explore", it, [v[0] for v in models.predict(u)], a, search.radius))
+    return picks, info, top, converged
+
+
+def _update_radius(search: _Search, best_before: float, constraints, r_min: float, r_max: float) -> None:
+    best_after = _best_feasible(search.F, search.feasible(constraints))
+    scale = max(float(np.ptp(search.F[search.ok()])), _STD_FLOOR)
+    improved = math.isfinite(best_after) and (not math.isfinite(best_before)
+                                              or best_before - best_after > 1e-3 * scale)
+    search.radius = min(2.0 * search.radius, r_max) if improved else max(0.5 * search.radius, r_min)
+
+
+def _initial(search, evaluate, lo, hi, m, n_initial, initial, seed):
+    """The given rows (``initial``: (X, f, G) already evaluated) and a Latin hypercube of the rest."""
+    if initial is not None:
+        X0 = np.atleast_2d(np.asarray(initial[0], dtype=float))
+        f0, g0 = _as_outputs(tuple(initial[1:]) if m else initial[1], X0.shape[0], m)
+        search.U = (X0 - lo) / (hi - lo)
+        search.F, search.G = f0, g0
+        search.rows.extend(_row("given", 0) for _ in range(X0.shape[0]))
+    n_new = max(int(n_initial) - search.U.shape[0], 0)
+    if n_new:
+        U = qmc.LatinHypercube(d=lo.size, seed=seed).random(n_new)
+        _evaluate(search, evaluate, U, lo, hi, m, [_row("initial", 0) for _ in range(n_new)])
+
+
+def _finish(search, models, constraints, evaluate, lo, hi, m, rng, it, n_candidates, budget_left) -> str:
+    """Evaluate the constrained minimum of the final posterior mean unless it is an evaluated point."""
+    feas = search.feasible(constraints)
+    if not np.any(feas) or budget_left < 1:
+        return "" if np.any(feas) else "; no feasible evaluation found"
+    centre = search.U[np.flatnonzero(feas)[np.argmin(search.F[feas])]]
+    u = _mean_minimum(models, centre, 0.5, rng, n_candidates)
+    if not search.is_new(u):
+        return "; the surrogates' optimum is an evaluated point"
+    _evaluate(search, evaluate, u[None, :], lo, hi, m, [_row("verify", it, [v[0] for v in models.predict(u)])])
+    return "; the surrogates' final optimum verified by a true evaluation"
+
+
+def _history(search: _Search, names, constraints, lo, hi) -> pd.DataFrame:
+    feas = search.feasible(constraints)
+    best, running = [], math.inf
+    for f, ok in zip(search.F, feas, strict=True):
+        running = min(running, f) if ok else running
+        best.append(running if math.isfinite(running) else math.nan)
+    frame = pd.DataFrame(search.rows)
+    frame.insert(0, "evaluation", np.arange(1, len(search.rows) + 1))
+    X = lo + search.U * (hi - lo)
+    cols = {**{n: X[:, i] for i, n in enumerate(names)}, "f": search.F,
+            **{c.name: search.G[:, i] for i, c in enumerate(constraints)},
+            "feasible": feas, "failed": ~search.ok(), "best_so_far": best}
+    for k, v in cols.items():
+        frame[k] = v
+    return frame
+
+
+def constrained_minimize(evaluate, bounds, constraints=(), *, names=None, n_initial: int | None = None,
+                         initial=None, batch_size: int = 1, max_evaluations: int = 40, ei_tol: float = 1e-3,
+                         patience: int = 2, trust_radius: float = 0.2, min_radius: float = 1e-3,
+                         n_candidates: int = 2000, n_restarts: int = 3, seed: int = 0,
+                         callback=None) -> OptimizationResult:
+    """Minimise an expensive function over a box under constraints, on GP surrogates (module docstring).
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(X)`` with X of shape (n, d) in the units of ``bounds`` returns f of shape (n,), or, with
+        constraints, ``(f, G)`` with G of shape (n, len(constraints)). It gets a whole batch at once (so that it
+        can run the batch in parallel). A non-finite value marks a failed evaluation: recorded, never feasible,
+        left out of the fits.
+    bounds : array-like of shape (2, d)
+        Lower and upper end of each input.
+    constraints : sequence of Constraint
+        Bounds on the columns of G, in order.
+    names : sequence of str, optional
+        Names of the inputs in the history (default ``x0, x1, ...``).
+    n_initial : int, optional
+        Size of the initial design, the given rows included (default max(5, 2 d + 1)); the rest is a Latin
+        hypercube seeded by ``seed``.
+    initial : tuple, optional
+        Evaluations already made: ``(X, f)`` or ``(X, f, G)``; they count as the initial design and not
+        against ``max_evaluations``.
+    batch_size : int
+        Points per iteration (q): one exploitation point and q - 1 expected-improvement points.
+    max_evaluations : int
+        Budget of true evaluations made by this call, the initial design and the final verification included.
+    ei_tol : float
+        Convergence threshold of the largest constrained EI, relative to the observed objective's range [-].
+    patience : int
+        Converged iterations in a row that stop the search.
+    trust_radius, min_radius : float
+        Initial and smallest half-width of the exploitation box in the unit cube [-] (largest: 0.5).
+    n_candidates : int
+        Random candidates of each acquisition maximisation.
+    n_restarts : int
+        Restarts of the GP likelihood optimiser.
+    seed : int
+        Seed of the initial design, the candidates and the GP restarts.
+    callback : callable, optional
+        Called with the history DataFrame after each iteration.
+
+    Returns
+    -------
+    OptimizationResult
+        The best feasible true evaluation (or, if none is feasible, the least infeasible one), the history and
+        the reason the search stopped.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one thread is fastest on a shared machine
+        return _minimize(evaluate, bounds, tuple(constraints), names, n_initial, initial, batch_size,
+                         max_evaluations, ei_tol, patience, trust_radius, min_radius, n_candidates, n_restarts, seed,
+                         callback)
+
+
+def _minimize(evaluate, bounds, constraints, names, n_initial, initial, batch_size, max_evaluations, ei_tol, patience,
+              trust_radius, min_radius, n_candidates, n_restarts, seed, callback) -> OptimizationResult:
+    """The search of :func:`constrained_minimize` (its parameters)."""
+    m = len(constraints)
+    bounds = np.asarray(bounds, dtype=float)
+    n_initial = max(5, 2 * bounds.shape[-1] + 1) if n_initial is None else int(n_initial)
+    lo, hi = _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial)
+    names = tuple(names) if names is not None else tuple(f"x{i}" for i in range(lo.size))
+    if len(names) != lo.size:
+        raise ValueError(f"names must give one name per input ({lo.size}), {len(names)} were given")
+    rng = np.random.default_rng(seed)
+    search = _Search(np.zeros((0, lo.size)), np.zeros(0), np.zeros((0, m)), [], float(trust_radius))
+    _initial(search, evaluate, lo, hi, m, n_initial, initial, seed)
+    n_given = sum(r["kind"] == "given" for r in search.rows)
+    used = lambda: len(search.rows) - n_given  # noqa: E731
+    it, reason, models = 0, "", None
+    while not reason:
+        it += 1
+        ok = search.ok()
+        models = _Models(search.U[ok], search.F[ok], search.G[ok], constraints, seed + it, n_restarts)
+        room = max_evaluations - used() - 1  # one reserved for the verification
+        if room < 1:
+            reason = f"budget of {max_evaluations} evaluations reached"
+            break
+        best_before = _best_feasible(search.F, search.feasible(constraints))
+        scale = max(float(np.ptp(search.F[ok])), _STD_FLOOR)
+        picks, info, top, converged = _propose(search, models, min(int(batch_size), room), rng, it, n_candidates,
+                                               constraints, seed + it, scale, ei_tol)
+        if not picks:
+            reason = ("converged: nothing left to expect from the surrogates (the exploitation point is an "
+                      "evaluated one and the largest constrained EI is below the tolerance)" if top < ei_tol else
+                      "no new point to evaluate (the acquisition's maxima are evaluated points)")
+            break
+        _evaluate(search, evaluate, np.array(picks), lo, hi, m, info)
+        _update_radius(search, best_before, constraints, min_radius, 0.5)
+        local_done = converged or search.radius <= min_radius
+        search.quiet = search.quiet + 1 if (top < ei_tol and local_done) else 0
+        if search.quiet >= patience:
+            reason = f"converged: largest constrained EI below {ei_tol:g} of the objective's range and the " \
+                     f"local search at its smallest step, {patience} iterations in a row"
+        if callback is not None:
+            callback(_history(search, names, constraints, lo, hi))
+    ok = search.ok()
+    models = _Models(search.U[ok], search.F[ok], search.G[ok], constraints, seed + it + 1, n_restarts)
+    reason += _finish(search, models, constraints, evaluate, lo, hi, m, rng, it, n_candidates,
+                      max_evaluations - used())
+    return _result(search, names, constraints, lo, hi, reason, used(), _settings(locals()))
+
+
+def _settings(params: dict) -> dict:
+    """The call's settings (provenance of the result)."""
+    keys = ("batch_size", "max_evaluations", "n_initial", "ei_tol", "patience", "trust_radius", "min_radius",
+            "n_candidates", "n_restarts", "seed")
+    out = {k: params[k] for k in keys}
+    out.update(bounds=params["bounds"].tolist(), names=list(params["names"]),
+               constraints=[{"name": c.name, "lower": c.lower, "upper": c.upper} for c in params["constraints"]],
+               model="sklearn GaussianProcessRegressor, constant x Matern 5/2 (ARD) + white noise, "
+                     f"scikit-learn {sklearn.__version__}",
+               final_kernels=[str(k) for k in params["models"].kernels()] if params["models"] is not None else [])
+    return out
+
+
+def _result(search: _Search, names, constraints, lo, hi, reason: str, n_used: int, settings: dict
+            ) -> OptimizationResult:
+    history = _history(search, names, constraints, lo, hi)
+    feas = history["feasible"].to_numpy()
+    if np.any(feas):
+        i = int(np.flatnonzero(feas)[np.argmin(search.F[feas])])
+    else:
+        viol = np.zeros(len(history))
+        for k, c in enumerate(constraints):
+            viol += np.nan_to_num(c.violation(search.G[:, k]), nan=np.inf)
+        viol[~search.ok()] = np.inf
+        i = int(np.argmin(viol))
+    row = history.iloc[i]
+    return OptimizationResult(x=lo + search.U[i] * (hi - lo), f=float(search.F[i]),
+                              constraints={c.name: float(search.G[i, k]) for k, c in enumerate(constraints)},
+                              feasible=bool(feas[i]), index=i, predicted_f=float(row["predicted_f"]),
+                              predicted_f_std=float(row["predicted_f_std"]), history=history, n_evaluations=n_used,
+                              stop_reason=reason, settings=settings)
