@@ -22,10 +22,12 @@ restarts; outputs standardised). Each iteration adds a batch of q true evaluatio
 
 Stopping: the evaluation budget; or, for ``patience`` iterations in a row, a largest constrained EI below
 ``ei_tol`` times the range of the observed objective with the trust region at its smallest (or the exploitation
-point already evaluated); or no new point to evaluate. At the end the constrained minimum of the final posterior
-mean is evaluated by a true run (one evaluation is reserved for it) unless it is already one of the evaluated
-points. The reported optimum is always the best *feasible true evaluation*, never a surrogate prediction: the
-surrogate's prediction at that point is recorded beside it.
+point already evaluated). An iteration in which the surrogates propose no new point (the exploitation point is an
+evaluated one and no point has a constrained EI above ``0.01 ei_tol`` of the range) evaluates the random candidate
+farthest from all evaluated points instead, a guard against a false stop on an over-confident model. At the end
+the constrained minimum of the final posterior mean is evaluated by a true run (one evaluation is reserved for
+it) unless it is already one of the evaluated points. The reported optimum is always the best *feasible true
+evaluation*, never a surrogate prediction: the surrogate's prediction at that point is recorded beside it.
 """
 
 from __future__ import annotations
@@ -92,7 +94,8 @@ class OptimizationResult:
     ``x``, ``f`` and ``constraints`` are the values of a true evaluation (the history row ``index``); the
     surrogates' prediction at that point when it was chosen is ``predicted_f`` +- ``predicted_f_std`` (NaN for a
     point of the initial design). ``history`` has one row per true evaluation: ``evaluation`` (1, 2, ...),
-    ``iteration`` (0: initial design), ``kind`` (``initial``, ``given``, ``exploit``, ``explore``, ``verify``),
+    ``iteration`` (0: initial design), ``kind`` (``initial``, ``given``, ``exploit``, ``explore``,
+    ``space-filling``, ``verify``),
     the inputs, ``f``, the constraint outputs, ``feasible``, ``failed`` (non-finite output), ``best_so_far`` (best
     feasible f up to that row), ``predicted_f``, ``predicted_f_std``, ``acquisition`` and ``trust_radius``.
     """
@@ -310,7 +313,7 @@ def _evaluate(search: _Search, evaluate, U_new, lo, hi, m, info: list[dict]) -> 
     search.rows.extend(info)
 
 
-def _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial):
+def _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial, n_given):
     bounds = np.asarray(bounds, dtype=float)
     if bounds.ndim != 2 or bounds.shape[0] != 2 or bounds.shape[1] < 1:
         raise ValueError(f"bounds must have shape (2, d) (lower row, upper row), shape {bounds.shape} was given")
@@ -323,9 +326,10 @@ def _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial):
         raise ValueError(f"batch_size must be at least 1, {batch_size!r} was given")
     if int(n_initial) < 2:
         raise ValueError(f"n_initial must be at least 2, {n_initial!r} was given")
-    if int(max_evaluations) < int(n_initial) + 1:
-        raise ValueError(f"max_evaluations ({max_evaluations}) must exceed n_initial ({n_initial}): one evaluation "
-                         f"at least is left for the search and the verification")
+    if int(max_evaluations) < max(int(n_initial) - n_given, 0) + 1:
+        raise ValueError(f"max_evaluations ({max_evaluations}) must exceed the new points of the initial design "
+                         f"({n_initial} less {n_given} given): one evaluation at least is left for the search and the "
+                         f"verification")
     return bounds
 
 
@@ -368,6 +372,13 @@ def _propose(search: _Search, models: _Models, q: int, rng, it: int, n_candidate
             picks.append(u)
             info.append(_row("explore", it, [v[0] for v in models.predict(u)], a, search.radius))
     return picks, info, top, converged
+
+
+def _space_filling(search: _Search, rng, n_candidates: int) -> np.ndarray:
+    """The random candidate farthest from every evaluated point (unit cube; maximin)."""
+    C = rng.random((n_candidates, search.U.shape[1]))
+    dist = np.min(np.linalg.norm(C[:, None, :] - search.U[None, :, :], axis=2), axis=1)
+    return C[int(np.argmax(dist))]
 
 
 def _update_radius(search: _Search, best_before: float, constraints, r_min: float, r_max: float) -> None:
@@ -485,14 +496,14 @@ def _minimize(evaluate, bounds, constraints, names, n_initial, initial, batch_si
     m = len(constraints)
     bounds = np.asarray(bounds, dtype=float)
     n_initial = max(5, 2 * bounds.shape[-1] + 1) if n_initial is None else int(n_initial)
-    lo, hi = _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial)
+    n_given = 0 if initial is None else np.atleast_2d(np.asarray(initial[0], dtype=float)).shape[0]
+    lo, hi = _check_problem(bounds, constraints, max_evaluations, batch_size, n_initial, n_given)
     names = tuple(names) if names is not None else tuple(f"x{i}" for i in range(lo.size))
     if len(names) != lo.size:
         raise ValueError(f"names must give one name per input ({lo.size}), {len(names)} were given")
     rng = np.random.default_rng(seed)
     search = _Search(np.zeros((0, lo.size)), np.zeros(0), np.zeros((0, m)), [], float(trust_radius))
     _initial(search, evaluate, lo, hi, m, n_initial, initial, seed)
-    n_given = sum(r["kind"] == "given" for r in search.rows)
     used = lambda: len(search.rows) - n_given  # noqa: E731
     it, reason, models = 0, "", None
     while not reason:
@@ -507,11 +518,8 @@ def _minimize(evaluate, bounds, constraints, names, n_initial, initial, batch_si
         scale = max(float(np.ptp(search.F[ok])), _STD_FLOOR)
         picks, info, top, converged = _propose(search, models, min(int(batch_size), room), rng, it, n_candidates,
                                                constraints, seed + it, scale, ei_tol)
-        if not picks:
-            reason = ("converged: nothing left to expect from the surrogates (the exploitation point is an "
-                      "evaluated one and the largest constrained EI is below the tolerance)" if top < ei_tol else
-                      "no new point to evaluate (the acquisition's maxima are evaluated points)")
-            break
+        if not picks:  # nothing the surrogates expect to gain: a space-filling point guards against a false stop
+            picks, info = [_space_filling(search, rng, n_candidates)], [_row("space-filling", it)]
         _evaluate(search, evaluate, np.array(picks), lo, hi, m, info)
         _update_radius(search, best_before, constraints, min_radius, 0.5)
         local_done = converged or search.radius <= min_radius
