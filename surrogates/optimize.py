@@ -57,17 +57,34 @@ DUPLICATE_DISTANCE = 1e-6
 
 @dataclass(frozen=True)
 class Constraint:
-    """A constraint ``lower <= g(x) <= upper`` on one output of the evaluated function (either end may be None)."""
+    """A constraint ``lower <= g(x) <= upper`` on one output of the evaluated function (either end may be None).
+
+    ``slack`` widens the bounds the *surrogates* see (probability of feasibility, exploitation) by that much on
+    each side; the feasibility of a true evaluation is always judged on the strict bounds. It serves a constraint
+    whose feasible side is flat, e.g. a share of time with contact loss that must be 0: a GP of a function that
+    is 0 over the feasible region predicts a mean about 0 there, so that the strict bound would give a
+    probability of feasibility of about one half at every feasible point.
+    """
 
     name: str
     lower: float | None = None
     upper: float | None = None
+    slack: float = 0.0
 
     def __post_init__(self):
         if self.lower is None and self.upper is None:
             raise ValueError(f"constraint {self.name!r}: give lower, upper or both")
         if self.lower is not None and self.upper is not None and not self.lower <= self.upper:
             raise ValueError(f"constraint {self.name!r}: lower ({self.lower}) must not exceed upper ({self.upper})")
+        if not (math.isfinite(self.slack) and self.slack >= 0):
+            raise ValueError(f"constraint {self.name!r}: slack must be finite and non-negative, {self.slack!r} "
+                             f"was given")
+
+    @property
+    def model_bounds(self) -> tuple[float | None, float | None]:
+        """The bounds the surrogates see: the strict ones widened by ``slack``."""
+        return (None if self.lower is None else self.lower - self.slack,
+                None if self.upper is None else self.upper + self.slack)
 
     def satisfied(self, g: np.ndarray) -> np.ndarray:
         """Whether each value meets the constraint (a NaN never does)."""
@@ -79,11 +96,13 @@ class Constraint:
             ok &= g <= self.upper
         return ok
 
-    def violation(self, g: np.ndarray) -> np.ndarray:
-        """How far each value lies outside the bounds (0 inside) [units of g]."""
+    def violation(self, g: np.ndarray, model: bool = False) -> np.ndarray:
+        """How far each value lies outside the bounds (0 inside) [units of g]; the surrogates' bounds with
+        ``model``."""
         g = np.asarray(g, dtype=float)
-        low = np.maximum(self.lower - g, 0.0) if self.lower is not None else np.zeros_like(g)
-        high = np.maximum(g - self.upper, 0.0) if self.upper is not None else np.zeros_like(g)
+        lower, upper = self.model_bounds if model else (self.lower, self.upper)
+        low = np.maximum(lower - g, 0.0) if lower is not None else np.zeros_like(g)
+        high = np.maximum(g - upper, 0.0) if upper is not None else np.zeros_like(g)
         return low + high
 
 
@@ -191,7 +210,7 @@ class _Models:
         pof = np.ones(np.atleast_2d(U).shape[0])
         for c, m in zip(self.constraints, self.g, strict=True):
             mu, sd = m.predict(np.atleast_2d(U), return_std=True)
-            pof *= probability_of_feasibility(mu, sd, c.lower, c.upper)
+            pof *= probability_of_feasibility(mu, sd, *c.model_bounds)
         return pof
 
     def mean_constraints(self, U) -> list[np.ndarray]:
@@ -242,16 +261,17 @@ def _mean_minimum(models: _Models, centre: np.ndarray, radius: float, rng, n_can
     def penalty(U):
         out = np.zeros(np.atleast_2d(U).shape[0])
         for c, g, col in zip(models.constraints, models.mean_constraints(U), models.G.T, strict=True):
-            out += c.violation(g) / max(float(np.std(col)), _STD_FLOOR)
+            out += c.violation(g, model=True) / max(float(np.std(col)), _STD_FLOOR)
         return out
 
     scores = models.f.predict(C) / scale + 1e3 * penalty(C)
     cons = []
     for i, c in enumerate(models.constraints):
-        if c.lower is not None:
-            cons.append({"type": "ineq", "fun": lambda u, i=i, c=c: models.mean_constraints(u)[i][0] - c.lower})
-        if c.upper is not None:
-            cons.append({"type": "ineq", "fun": lambda u, i=i, c=c: c.upper - models.mean_constraints(u)[i][0]})
+        lower, upper = c.model_bounds
+        if lower is not None:
+            cons.append({"type": "ineq", "fun": lambda u, i=i, b=lower: models.mean_constraints(u)[i][0] - b})
+        if upper is not None:
+            cons.append({"type": "ineq", "fun": lambda u, i=i, b=upper: b - models.mean_constraints(u)[i][0]})
     best_u, best_s = C[int(np.argmin(scores))], float(np.min(scores))
     for i in np.argsort(scores)[:3]:
         res = scipy.optimize.minimize(lambda u: float(models.f.predict(u[None, :])[0]) / scale, C[i],
@@ -542,7 +562,8 @@ def _settings(params: dict) -> dict:
             "n_candidates", "n_restarts", "seed")
     out = {k: params[k] for k in keys}
     out.update(bounds=params["bounds"].tolist(), names=list(params["names"]),
-               constraints=[{"name": c.name, "lower": c.lower, "upper": c.upper} for c in params["constraints"]],
+               constraints=[{"name": c.name, "lower": c.lower, "upper": c.upper, "slack": c.slack}
+                            for c in params["constraints"]],
                model="sklearn GaussianProcessRegressor, constant x Matern 5/2 (ARD) + white noise, "
                      f"scikit-learn {sklearn.__version__}",
                final_kernels=[str(k) for k in params["models"].kernels()] if params["models"] is not None else [])

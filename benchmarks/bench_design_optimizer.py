@@ -1,0 +1,142 @@
+"""Benchmark of the design optimiser against a brute-force grid of true dynamic runs (tip relief, two torques).
+
+Run on demand: ``.venv/bin/python benchmarks/bench_design_optimizer.py --out DIR [--n-grid 15] [--budget 45]``.
+
+The problem is ``benchmarks/tip_relief_benchmark.toml``: depth (0-40 um) and length (0-5 mm) of a linear tip
+relief of every mesh of the embedded default gearbox, each design point run dry at 3000 rpm and 50 and 150 N m;
+objective the worst (max over the torques) planet-ring mesh-force peak-to-peak, constraint no contact loss on any
+mesh at either torque. The grid is ``n_grid x n_grid`` design points (x 2 torques) through
+:func:`doe.design_runs.evaluate_design` on one worker; it is cached in ``DIR/grid.parquet`` (a design dataset
+with the design's content hash: a changed design file or grid size recomputes it, ``--fresh`` forces it). The
+optimiser is :func:`studies.design_optimize.optimize_design` with ``--budget`` design points in all (initial Latin
+hypercube, batches, verification) on the same worker, written to ``DIR/optimizer``. The target: the optimiser's
+verified optimum within 2 % of the grid's best feasible objective with at most 1/5 of the grid's dynamic runs.
+Wall times are given beside a machine reference, one 242 x 242 ``scipy.linalg.lu_factor`` timed in the same run
+(median of 20). Writes ``DIR/bench_design_optimizer.json`` and ``DIR/grid_vs_optimizer.png`` (the grid's true
+objective with the optimiser's runs) and prints the summary as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+from doe.design_runs import design_provenance, evaluate_design, load_design_dataset, write_design_dataset
+from doe.design_space import load_design
+from studies.design_optimize import optimize_design
+
+DESIGN = Path(__file__).with_name("tip_relief_benchmark.toml")
+TARGET = 0.02  #: the optimiser's optimum within this fraction of the grid's best
+RUN_SHARE = 0.2  #: at most this share of the grid's dynamic runs
+
+
+def lu_reference(n: int = 242, repeats: int = 20) -> float:
+    """Median wall time of one n x n ``scipy.linalg.lu_factor`` [s] (the machine reference)."""
+    A = np.random.default_rng(0).standard_normal((n, n))
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        scipy.linalg.lu_factor(A)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def grid(space, n_grid: int, path: Path, fresh: bool):
+    """The grid's design frame: from the cache when it is this design's and this size's, else computed."""
+    if path.is_file() and not fresh:
+        frame, meta = load_design_dataset(path)
+        if meta.get("design_hash") == space.content_hash() and meta.get("n_grid") == n_grid:
+            return frame, meta["wall_time_s"], True
+    lo, hi = space.bounds
+    axes = [np.linspace(lo[j], hi[j], n_grid) for j in range(space.d)]
+    X = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, space.d)
+    t0 = time.perf_counter()
+    frame = evaluate_design(space, X, workers=1, checkpoint=path.with_name(path.name + ".checkpoint.jsonl"),
+                            resume=True)
+    wall = time.perf_counter() - t0
+    write_design_dataset(path, frame, {**design_provenance(space), "kind": "grid", "n_grid": n_grid,
+                                       "wall_time_s": wall})
+    path.with_name(path.name + ".checkpoint.jsonl").unlink(missing_ok=True)
+    return frame, wall, False
+
+
+def grid_best(space, frame) -> dict:
+    ok = frame[frame["status"] == "ok"]
+    feasible = np.ones(len(ok), dtype=bool)
+    for c in space.constraints:
+        feasible &= np.array([c.margin(v) >= 0 for v in ok[c.name].to_numpy(dtype=float)])
+    best = ok[feasible].sort_values("objective").iloc[0]
+    return {"x": {k: float(best[k]) for k in space.names}, "objective": float(best["objective"]),
+            "n_feasible": int(feasible.sum()), "n_points": int(len(frame)),
+            "n_dynamic_runs": int(len(frame) * len(space.scenarios))}
+
+
+def plot(space, frame, history, path: Path, n_grid: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    a, b = (frame[k].to_numpy(dtype=float) for k in space.names)
+    z = frame["objective"].to_numpy(dtype=float).reshape(n_grid, n_grid)
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    cs = ax.contourf(a.reshape(n_grid, n_grid) * 1e6, b.reshape(n_grid, n_grid) * 1e3, z, levels=30,
+                     cmap="viridis")
+    fig.colorbar(cs, label="grid: worst planet-ring peak-to-peak [N]")
+    ax.plot(history[space.names[0]] * 1e6, history[space.names[1]] * 1e3, "w.", ms=6, label="optimiser runs")
+    best = history.loc[history["f"][history["feasible"]].idxmin()]
+    ax.plot(best[space.names[0]] * 1e6, best[space.names[1]] * 1e3, "r*", ms=14, label="optimiser optimum")
+    g = frame[frame["status"] == "ok"].sort_values("objective").iloc[0]
+    ax.plot(g[space.names[0]] * 1e6, g[space.names[1]] * 1e3, "ks", mfc="none", ms=10, label="grid best")
+    ax.set_xlabel("tip relief amount [um]")
+    ax.set_ylabel("tip relief length [mm]")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--n-grid", type=int, default=15)
+    ap.add_argument("--budget", type=int, default=45)
+    ap.add_argument("--n-initial", type=int, default=12)
+    ap.add_argument("--batch", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--fresh", action="store_true", help="recompute the grid even if it is cached")
+    ap.add_argument("--grid-only", action="store_true", help="only compute (or load) the grid")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    space = load_design(DESIGN)
+    lu_before = lu_reference()
+    frame, grid_wall, cached = grid(space, args.n_grid, args.out / "grid.parquet", args.fresh)
+    summary = {"design": str(DESIGN), "design_hash": space.content_hash(), "grid": grid_best(space, frame),
+               "grid_wall_time_s": grid_wall, "grid_cached": cached}
+    if not args.grid_only:
+        t0 = time.perf_counter()
+        report = optimize_design(space, args.out / "optimizer", budget=args.budget, n_initial=args.n_initial,
+                                 batch_size=args.batch, seed=args.seed, workers=1)
+        summary["optimizer_wall_time_s"] = time.perf_counter() - t0
+        summary["optimizer"] = {k: report[k] for k in ("optimum", "baseline", "n_true_points", "n_dynamic_runs",
+                                                       "stop_reason", "improvement")}
+        gap = report["optimum"]["objective"] / summary["grid"]["objective"] - 1.0
+        share = report["n_dynamic_runs"] / summary["grid"]["n_dynamic_runs"]
+        summary.update(gap_to_grid_best=gap, run_share=share,
+                       met=bool(gap <= TARGET and share <= RUN_SHARE and report["optimum"]["feasible"]))
+        history = __import__("pandas").read_csv(args.out / "optimizer" / "optimize_history.csv")
+        plot(space, frame, history, args.out / "grid_vs_optimizer.png", args.n_grid)
+    summary["lu_242_s"] = statistics.median([lu_before, lu_reference()])
+    (args.out / "bench_design_optimizer.json").write_text(json.dumps(summary, indent=2, default=str))
+    print(json.dumps(summary, indent=2, default=str))
+    return summary
+
+
+if __name__ == "__main__":
+    main()
