@@ -797,5 +797,38 @@ def design_fit_command(design: DesignFile,
     emit(report, as_json, text.design_fit_text)
 
 
+# ---------------------------------------------------- the design level: optimiser on the system surrogates
+OptBudget = Annotated[int, _opt("--budget", "Most true design points (each: one dynamic run per scenario), the "
+                                            "baseline, the initial design and the verification included.")]
+OptInitial = Annotated[int, _opt("--n-initial", "Points of the initial design (Latin hypercube; the baseline and "
+                                                "--data rows count towards it).")]
+OptBatch = Annotated[int, _opt("--batch", "Design points per iteration (run together on --workers).")]
+
+
+@command("optimize", design_app)
+def design_optimize_command(design: DesignFile,
+                            out: Annotated[Path, Out("Folder: optimize.md/.html/.json, history, runs, plots.")]
+                            = Path("out/design-optimize"),
+                            budget: OptBudget = 45, n_initial: OptInitial = 12, batch: OptBatch = 3,
+                            seed: DesignSeed = 0,
+                            data: Annotated[Path | None, _opt("--data", "Design dataset of this design (`design "
+                                                                        "sample`) whose rows start the search.")]
+                            = None,
+                            workers: Workers = 1, scheduler: Scheduler = None, allow_foreign: AllowForeign = False,
+                            as_json: Json = False) -> None:
+    """Minimise a design file's objective under its constraints on GP surrogates; the optimum verified by a true run."""
+    from studies.design_optimize import optimize_design
+
+    v.input_file("DESIGN", design), v.seed("--seed", seed), v.workers("--workers", workers)
+    v.scheduler("--scheduler", scheduler), v.points("--budget", budget, lo=3), v.points("--n-initial", n_initial)
+    v.points("--batch", batch, lo=1)
+    if data is not None:
+        v.input_file("--data", data)
+    report = optimize_design(design, outputs().folder("--out", out), budget=budget, n_initial=n_initial,
+                             batch_size=batch, seed=seed, data=data, workers=workers, scheduler=scheduler,
+                             allow_foreign=allow_foreign)
+    emit(report, as_json, text.design_optimize_text)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(app())

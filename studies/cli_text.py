@@ -273,3 +273,25 @@ def design_fit_text(report: dict) -> str:
     if report.get("report"):
         lines.append(f"wrote {report['report']}")
     return "\n".join(lines)
+
+
+def design_optimize_text(report: dict) -> str:
+    """``design optimize``: baseline against the verified optimum, the runs used, the stop reason, the files."""
+    def point(p: dict) -> str:
+        xs = ", ".join(f"{k} = {val:.4g}" for k, val in p["x"].items())
+        cons = "".join(f", {k} = {val:.4g}" for k, val in p["constraints"].items())
+        return f"{xs}: objective {p['objective']:.6g}{cons} ({'feasible' if p['feasible'] else 'infeasible'})"
+
+    lines = [f"design {report['design']!r}: {report['sense']} {report['objective']['over_scenarios']}"
+             f"({report['objective']['response']}) over {', '.join(report['scenarios'])}"]
+    if report["baseline"] is not None:
+        lines.append(f"baseline  {point(report['baseline'])}")
+    opt = report["optimum"]
+    lines.append(f"optimum   {point(opt)} [verified by a true run; surrogate predicted "
+                 f"{opt['predicted_objective']:.6g} +- {opt['predicted_objective_std']:.3g}]")
+    if report["improvement"] == report["improvement"]:
+        lines.append(f"improvement over the baseline {100 * report['improvement']:.1f} %")
+    lines.append(f"{report['n_true_points']} true design points, {report['n_dynamic_runs']} dynamic runs, "
+                 f"{report['optimizer_wall_time_s']:.1f} s; stop: {report['stop_reason']}")
+    lines.append(f"wrote {report['files']['report']} and {report['files']['html']}")
+    return "\n".join(lines)
