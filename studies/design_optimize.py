@@ -44,11 +44,14 @@ from studies.design_study import design_lubrication
 from studies.html_report import write_html_report
 from surrogates.optimize import Constraint, constrained_minimize, fit_process
 
-__all__ = ["SHARE_SLACK", "baseline_point", "optimize_design", "surrogate_constraints", "plot_history",
+__all__ = ["SHARE_SLACK", "POSITIVE_QUANTITIES", "baseline_point", "optimize_design", "surrogate_constraints",
+           "plot_history",
            "plot_surface"]
 
 SHARE_SLACK = 1e-3
 """Slack the surrogates give a ``contact_loss_share`` bound (0.1 % of the time) [-]."""
+POSITIVE_QUANTITIES = ("rms_n", "peak_to_peak_n", "dynamic_factor", "power_loss_w")
+"""Response quantities that are positive by definition: a minimised one is modelled on a log scale."""
 _DEFAULTS = {f.key: f.default for f in FIELDS}
 
 
@@ -94,11 +97,14 @@ class _TrueRuns:
         self.frames.append(frame)
         return self.outputs(frame)
 
-    def outputs(self, frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    def outputs(self, frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(f, G, P): the objective, the constraints and the objective's response in each scenario (its parts)."""
         f = self.sign * frame["objective"].to_numpy(dtype=float)
         G = np.column_stack([frame[c.name].to_numpy(dtype=float) for c in self.space.constraints]) \
             if self.space.constraints else np.zeros((len(frame), 0))
-        return f, G
+        P = self.sign * np.column_stack([frame[scenario_column(self.space.objective.response, s)].to_numpy(
+            dtype=float) for s in self.space.scenarios])
+        return f, G, P
 
 
 def _initial_rows(space: DesignSpace, data, runs: _TrueRuns):
@@ -114,9 +120,7 @@ def _initial_rows(space: DesignSpace, data, runs: _TrueRuns):
         raise ValueError(f"data {str(data)!r} holds {len(frame)} finished design points; at least 2 are needed")
     runs.next_index = int(frame["index"].max()) + 1
     runs.frames.append(frame.reset_index(drop=True))
-    f, G = runs.outputs(frame)
-    return (frame[list(space.names)].to_numpy(dtype=float), f, G) if space.constraints else \
-        (frame[list(space.names)].to_numpy(dtype=float), f)
+    return (frame[list(space.names)].to_numpy(dtype=float), *runs.outputs(frame))
 
 
 def _point_summary(space: DesignSpace, row, sense_sign: float) -> dict:
@@ -183,19 +187,34 @@ def optimize_design(design, out, *, budget: int = 45, n_initial: int = 10, batch
     base_wall = time.perf_counter() - t1
     if base is not None and base["used"]:
         x0 = np.array([[base["row"][k] for k in space.names]], dtype=float)
-        f0, g0 = runs.outputs(runs.frames[-1])
-        initial = _joined(initial, (x0, f0, g0) if space.constraints else (x0, f0))
+        initial = _joined(initial, (x0, *runs.outputs(runs.frames[-1])))
     t0 = time.perf_counter()
     res = constrained_minimize(runs, space.bounds, surrogate_constraints(space), names=space.names,
                                n_initial=n_initial, initial=initial, batch_size=batch_size,
                                max_evaluations=budget - (1 if baseline else 0), ei_tol=ei_tol, patience=patience,
-                               seed=seed)
+                               log_objective=_log_objective(space), n_parts=len(space.scenarios),
+                               combine=_combine(space), seed=seed)
     wall = time.perf_counter() - t0
     frame = pd.concat(runs.frames, ignore_index=True)
     return _write_outputs(space, res, frame, None if base is None else base["row"], out, law, sign,
                           {"optimizer_wall_time_s": wall, "baseline_wall_time_s": base_wall,
                            "baseline_in_search": bool(base is not None and base["used"]), "data": data,
                            "budget": budget})
+
+
+def _log_objective(space: DesignSpace) -> bool:
+    """Whether the objective's GPs model its logarithm: a minimised response that is positive by definition
+    (:data:`POSITIVE_QUANTITIES`), whose values span the no-relief plateau down to a narrow optimum."""
+    return space.objective.sense == "minimize" and space.objective.response.rpartition(".")[2] in POSITIVE_QUANTITIES
+
+
+def _combine(space: DesignSpace) -> str:
+    """How the minimised objective combines its per-scenario parts (a maximised worst case is a minimised
+    best of the negated parts)."""
+    how = space.objective.over_scenarios
+    if space.objective.sense == "minimize" or how == "mean":
+        return how
+    return {"max": "min", "min": "max"}[how]
 
 
 def _baseline_run(space: DesignSpace, law, runs: _TrueRuns) -> dict:

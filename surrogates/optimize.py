@@ -32,6 +32,7 @@ evaluation*, never a surrogate prediction: the surrogate's prediction at that po
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -182,29 +183,73 @@ def fit_process(U: np.ndarray, y: np.ndarray, *, seed: int = 0, n_restarts: int 
     return gp
 
 
+_COMBINE = {"max": np.max, "min": np.min, "mean": np.mean}
+_N_SAMPLES = 128  #: Monte Carlo samples of the composite objective's expected improvement
+
+
 class _Models:
-    """The GPs of the objective and of each constraint on the finite rows of the history."""
+    """The GPs of the objective (or of its parts) and of each constraint on the finite rows of the history.
 
-    def __init__(self, U, F, G, constraints, seed, n_restarts, kernels=None):
-        self.constraints = constraints
-        self.f = fit_process(U, F, seed=seed, n_restarts=n_restarts, kernel=None if kernels is None else kernels[0])
-        self.g = [fit_process(U, G[:, i], seed=seed + 1 + i, n_restarts=n_restarts,
-                              kernel=None if kernels is None else kernels[1 + i]) for i in range(G.shape[1])]
+    With parts (P of shape (n, k) and ``combine`` in max / min / mean) the objective is ``combine`` of k
+    independently modelled parts: its mean prediction is ``combine`` of the parts' means (sharp where two parts
+    cross, as the max of two responses does), its expected improvement a Monte Carlo estimate over the parts'
+    normal predictions with fixed standard-normal draws (common random numbers, so that it is smooth in x).
+    """
+
+    def __init__(self, U, F, G, constraints, seed, n_restarts, kernels=None, P=None, combine="max"):
+        kernels = kernels or {}
+        self.constraints, self.combine = constraints, combine
+        self.P = np.zeros((U.shape[0], 0)) if P is None else P
+        fit = lambda y, key, s: fit_process(U, y, seed=s, n_restarts=n_restarts, kernel=kernels.get(key))  # noqa
+        self.f = fit(F, "f", seed) if self.P.shape[1] == 0 else None
+        self.parts = [fit(self.P[:, j], f"p{j}", seed + 101 + j) for j in range(self.P.shape[1])]
+        self.g = [fit(G[:, i], f"g{i}", seed + 1 + i) for i in range(G.shape[1])]
         self.U, self.F, self.G = U, F, G
+        self.Z = np.random.default_rng(12345).standard_normal((_N_SAMPLES, self.P.shape[1]))
 
-    def kernels(self):
-        return [self.f.kernel_] + [m.kernel_ for m in self.g]
+    def kernels(self) -> dict:
+        out = {} if self.f is None else {"f": self.f.kernel_}
+        out.update({f"p{j}": m.kernel_ for j, m in enumerate(self.parts)})
+        out.update({f"g{i}": m.kernel_ for i, m in enumerate(self.g)})
+        return out
 
     def believe(self, u: np.ndarray, seed: int) -> _Models:
         """The models with the posterior mean at u added as an observation, hyperparameters fixed."""
         u = np.atleast_2d(u)
-        f_new = self.f.predict(u)
         g_new = np.array([[m.predict(u)[0] for m in self.g]]) if self.g else np.zeros((1, 0))
-        return _Models(np.vstack([self.U, u]), np.concatenate([self.F, f_new]), np.vstack([self.G, g_new]),
-                       self.constraints, seed, 0, self.kernels())
+        p_new = np.array([[m.predict(u)[0] for m in self.parts]]) if self.parts else np.zeros((1, 0))
+        return _Models(np.vstack([self.U, u]), np.concatenate([self.F, self.mean(u)]), np.vstack([self.G, g_new]),
+                       self.constraints, seed, 0, self.kernels(), np.vstack([self.P, p_new]), self.combine)
+
+    def _parts(self, U):
+        pred = [m.predict(np.atleast_2d(U), return_std=True) for m in self.parts]
+        return np.column_stack([p[0] for p in pred]), np.column_stack([p[1] for p in pred])
+
+    def mean(self, U) -> np.ndarray:
+        """Mean prediction of the objective (of the parts: ``combine`` of their means)."""
+        if self.f is not None:
+            return self.f.predict(np.atleast_2d(U))
+        return _COMBINE[self.combine](self._parts(U)[0], axis=1)
 
     def predict(self, U) -> tuple[np.ndarray, np.ndarray]:
-        return self.f.predict(np.atleast_2d(U), return_std=True)
+        """(mean, std) of the objective; with parts the std is that of the part that sets the mean (max / min) or
+        of their mean (independent parts)."""
+        if self.f is not None:
+            return self.f.predict(np.atleast_2d(U), return_std=True)
+        mu, sd = self._parts(U)
+        if self.combine == "mean":
+            return mu.mean(axis=1), np.sqrt((sd**2).sum(axis=1)) / mu.shape[1]
+        j = np.argmax(mu, axis=1) if self.combine == "max" else np.argmin(mu, axis=1)
+        rows = np.arange(mu.shape[0])
+        return mu[rows, j], sd[rows, j]
+
+    def improvement(self, U, best: float) -> np.ndarray:
+        """Expected improvement of the objective below ``best``."""
+        if self.f is not None:
+            return expected_improvement(*self.predict(U), best)
+        mu, sd = self._parts(U)
+        Y = _COMBINE[self.combine](mu[:, None, :] + sd[:, None, :] * self.Z[None, :, :], axis=2)
+        return np.mean(np.maximum(best - Y, 0.0), axis=1)
 
     def feasibility(self, U) -> np.ndarray:
         pof = np.ones(np.atleast_2d(U).shape[0])
@@ -221,30 +266,36 @@ def _best_feasible(F, feasible) -> float:
     return float(np.min(F[feasible])) if np.any(feasible) else math.nan
 
 
-def _acquisition(models: _Models, best: float):
-    """Constrained EI (or the probability of feasibility while nothing is feasible) of unit-cube points."""
+def _acquisition(models: _Models, best: float, avoid: np.ndarray, spacing: float):
+    """Constrained EI (or the probability of feasibility while nothing is feasible) of unit-cube points; zero
+    closer than ``spacing`` to a point of ``avoid`` (the evaluated points and the batch so far)."""
     def acq(U):
+        U = np.atleast_2d(U)
         pof = models.feasibility(U)
-        if not math.isfinite(best):
-            return pof
-        mu, sd = models.predict(U)
-        return expected_improvement(mu, sd, best) * pof
+        value = pof
+        if math.isfinite(best):
+            value = models.improvement(U, best) * pof
+        if spacing > 0 and avoid.size:
+            near = np.min(np.linalg.norm(U[:, None, :] - avoid[None, :, :], axis=2), axis=1) < spacing
+            value = np.where(near, 0.0, value)
+        return value
     return acq
 
 
-def _maximise(acq, d: int, rng, anchors: np.ndarray, n_candidates: int, n_top: int = 5
+def _maximise(acq, d: int, rng, anchors: np.ndarray, n_candidates: int, box=None, n_top: int = 5
               ) -> tuple[np.ndarray, float]:
-    """Largest value of acq over the unit cube: random candidates and perturbations of the anchors, then three
-    rounds of Gaussian perturbations (standard deviation 0.05, 0.01, 0.002) of the best ``n_top`` (all
-    evaluations vectorised)."""
-    cand = [rng.random((n_candidates, d))]
+    """Largest value of acq over the unit cube, or over ``box`` = (lower, upper) in it: random candidates and
+    perturbations of the anchors, then three rounds of Gaussian perturbations (standard deviation 0.05, 0.01,
+    0.002 of the cube) of the best ``n_top`` (all evaluations vectorised)."""
+    lo, hi = (np.zeros(d), np.ones(d)) if box is None else box
+    cand = [lo + (hi - lo) * rng.random((n_candidates, d))]
     for a in anchors:
-        cand.append(np.clip(a + 0.05 * rng.standard_normal((64, d)), 0.0, 1.0))
+        cand.append(np.clip(a + 0.05 * rng.standard_normal((64, d)), lo, hi))
     C = np.vstack(cand)
     vals = acq(C)
     for sd in (0.05, 0.01, 0.002):
         top = C[np.argsort(vals)[::-1][:n_top]]
-        new = np.clip(np.repeat(top, 64, axis=0) + sd * rng.standard_normal((64 * len(top), d)), 0.0, 1.0)
+        new = np.clip(np.repeat(top, 64, axis=0) + sd * rng.standard_normal((64 * len(top), d)), lo, hi)
         C, vals = np.vstack([C, new]), np.concatenate([vals, acq(new)])
     i = int(np.argmax(vals))
     return C[i], float(vals[i])
@@ -252,7 +303,8 @@ def _maximise(acq, d: int, rng, anchors: np.ndarray, n_candidates: int, n_top: i
 
 def _mean_minimum(models: _Models, centre: np.ndarray, radius: float, rng, n_candidates: int) -> np.ndarray:
     """Minimum of the objective's posterior mean subject to the constraints' posterior means, in the box of
-    half-width ``radius`` about ``centre`` (unit cube): SLSQP from the best candidates by a penalised mean."""
+    half-width ``radius`` about ``centre`` (unit cube): SLSQP from the best candidates by a penalised mean. A max
+    of parts is minimised in its epigraph form (min t s.t. t >= each part's mean), which keeps its kink sharp."""
     d = centre.size
     lo, hi = np.clip(centre - radius, 0.0, 1.0), np.clip(centre + radius, 0.0, 1.0)
     C = np.vstack([centre, lo + (hi - lo) * rng.random((n_candidates, d))])
@@ -264,23 +316,28 @@ def _mean_minimum(models: _Models, centre: np.ndarray, radius: float, rng, n_can
             out += c.violation(g, model=True) / max(float(np.std(col)), _STD_FLOOR)
         return out
 
-    scores = models.f.predict(C) / scale + 1e3 * penalty(C)
+    scores = models.mean(C) / scale + 1e3 * penalty(C)
+    epigraph = bool(models.parts) and models.combine == "max"
     cons = []
     for i, c in enumerate(models.constraints):
         lower, upper = c.model_bounds
         if lower is not None:
-            cons.append({"type": "ineq", "fun": lambda u, i=i, b=lower: models.mean_constraints(u)[i][0] - b})
+            cons.append({"type": "ineq", "fun": lambda v, i=i, b=lower: models.mean_constraints(v[:d])[i][0] - b})
         if upper is not None:
-            cons.append({"type": "ineq", "fun": lambda u, i=i, b=upper: b - models.mean_constraints(u)[i][0]})
+            cons.append({"type": "ineq", "fun": lambda v, i=i, b=upper: b - models.mean_constraints(v[:d])[i][0]})
+    for part in models.parts if epigraph else ():
+        cons.append({"type": "ineq", "fun": lambda v, m=part: v[d] - float(m.predict(v[None, :d])[0]) / scale})
     best_u, best_s = C[int(np.argmin(scores))], float(np.min(scores))
     for i in np.argsort(scores)[:3]:
-        res = scipy.optimize.minimize(lambda u: float(models.f.predict(u[None, :])[0]) / scale, C[i],
-                                      method="SLSQP", bounds=list(zip(lo, hi, strict=True)), constraints=cons,
-                                      options={"maxiter": 100})
-        u = np.clip(res.x, lo, hi)
-        s = float(models.f.predict(u[None, :])[0]) / scale + 1e3 * float(penalty(u)[0])
-        if s < best_s:
-            best_u, best_s = u, s
+        start = np.append(C[i], models.mean(C[i])[0] / scale) if epigraph else C[i]
+        box = list(zip(lo, hi, strict=True)) + ([(None, None)] if epigraph else [])
+        res = scipy.optimize.minimize((lambda v: v[d]) if epigraph else
+                                      (lambda v: float(models.mean(v[None, :])[0]) / scale), start,
+                                      method="SLSQP", bounds=box, constraints=cons, options={"maxiter": 100})
+        u = np.clip(res.x[:d], lo, hi)
+        s_u = float(models.mean(u[None, :])[0]) / scale + 1e3 * float(penalty(u)[0])
+        if s_u < best_s:
+            best_u, best_s = u, s_u
     return best_u
 
 
@@ -293,10 +350,11 @@ class _Search:
     G: np.ndarray
     rows: list
     radius: float
+    P: np.ndarray
     quiet: int = 0
 
     def ok(self) -> np.ndarray:
-        return np.isfinite(self.F) & np.all(np.isfinite(self.G), axis=1)
+        return np.isfinite(self.F) & np.all(np.isfinite(self.G), axis=1) & np.all(np.isfinite(self.P), axis=1)
 
     def feasible(self, constraints) -> np.ndarray:
         ok = self.ok()
@@ -309,27 +367,32 @@ class _Search:
         return bool(pts.shape[0] == 0 or np.min(np.linalg.norm(pts - u, axis=1)) > DUPLICATE_DISTANCE)
 
 
-def _as_outputs(out, n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """(f, G) from what ``evaluate`` returned: f alone (no constraints) or (f, G)."""
-    if isinstance(out, tuple):
-        f, g = out
+def _as_outputs(out, n: int, m: int, k: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(f, G, P) from what ``evaluate`` returned: f alone (no constraints, no parts), (f, G), or (f, G, P) with
+    parts (G may then be None without constraints)."""
+    if k:
+        f, g, p = out
+    elif isinstance(out, tuple):
+        (f, g), p = out, None
     else:
-        f, g = out, np.zeros((n, 0))
+        f, g, p = out, None, None
     f = np.asarray(f, dtype=float).reshape(-1)
     g = np.asarray(g, dtype=float).reshape(n, -1) if m else np.zeros((n, 0))
-    if f.shape != (n,) or g.shape != (n, m):
-        raise ValueError(f"evaluate must return f of shape ({n},) and constraints of shape ({n}, {m}); shapes "
-                         f"{f.shape} and {g.shape} were returned")
-    return f, g
+    p = np.asarray(p, dtype=float).reshape(n, -1) if k else np.zeros((n, 0))
+    if f.shape != (n,) or g.shape != (n, m) or p.shape != (n, k):
+        raise ValueError(f"evaluate must return f of shape ({n},), constraints of shape ({n}, {m}) and parts of "
+                         f"shape ({n}, {k}); shapes {f.shape}, {g.shape} and {p.shape} were returned")
+    return f, g, p
 
 
 def _evaluate(search: _Search, evaluate, U_new, lo, hi, m, info: list[dict]) -> None:
     """Run the true function on a batch (unit-cube rows) and append the rows to the search."""
     U_new = np.atleast_2d(U_new)
-    f, g = _as_outputs(evaluate(lo + U_new * (hi - lo)), U_new.shape[0], m)
+    f, g, p = _as_outputs(evaluate(lo + U_new * (hi - lo)), U_new.shape[0], m, search.P.shape[1])
     search.U = np.vstack([search.U, U_new])
     search.F = np.concatenate([search.F, f])
     search.G = np.vstack([search.G, g])
+    search.P = np.vstack([search.P, p])
     search.rows.extend(info)
 
 
@@ -358,39 +421,77 @@ def _row(kind, it, pred=(math.nan, math.nan), acq=math.nan, radius=math.nan) -> 
             "acquisition": float(acq), "trust_radius": float(radius)}
 
 
-def _propose(search: _Search, models: _Models, q: int, rng, it: int, n_candidates: int, constraints, seed: int,
-             ei_scale: float, ei_tol: float) -> tuple[list, list, float, bool]:
+@dataclass(frozen=True)
+class _Options:
+    """Settings of the search that the proposal steps need."""
+
+    n_candidates: int
+    ei_tol: float
+    min_spacing: float
+    log_objective: bool
+    local_share: float
+    n_parts: int = 0
+    combine: str = "max"
+
+    def model_values(self, F: np.ndarray) -> np.ndarray:
+        """The objective (or its parts) as the GPs see it (the log with ``log_objective``)."""
+        if not self.log_objective or F.size == 0:
+            return F
+        if np.any(F[np.isfinite(F)] <= 0):
+            raise ValueError("log_objective needs a positive objective; a value <= 0 was evaluated")
+        return np.log(F)
+
+    def models(self, search: _Search, constraints, seed: int, n_restarts: int) -> _Models:
+        """The GPs of the finite rows of a search."""
+        ok = search.ok()
+        return _Models(search.U[ok], self.model_values(search.F[ok]), search.G[ok], constraints, seed, n_restarts,
+                       P=self.model_values(search.P[ok]), combine=self.combine)
+
+    def true_prediction(self, models: _Models, u) -> tuple[float, float]:
+        """Objective prediction (mean; with the log: the median exp(mu) and the first-order std exp(mu) s)."""
+        mu, sd = (float(v[0]) for v in models.predict(u))
+        return (math.exp(mu), math.exp(mu) * sd) if self.log_objective else (mu, sd)
+
+
+def _propose(search: _Search, models: _Models, q: int, rng, it: int, opts: _Options, seed: int, ei_scale: float,
+             local: bool) -> tuple[list, list, float, bool]:
     """A batch of at most q new unit-cube points, their history rows, the largest constrained EI relative to
     ``ei_scale`` and whether the exploitation point was an evaluated one (the local search has converged).
 
     With q = 1 the iterations alternate: exploitation on odd ones, expected improvement on even ones. An
     exploration point whose acquisition is below ``0.01 ei_tol ei_scale`` (nothing left to expect there) is not
-    evaluated.
+    evaluated; one closer than ``min_spacing`` to an evaluated or chosen point is not proposed. With ``local``
+    (the last ``local_share`` of the budget) the exploration points are sought inside the trust region too.
     """
-    feas = search.feasible(constraints)
-    best = _best_feasible(search.F, feas)
+    feas = search.feasible(models.constraints)
+    Fm = opts.model_values(search.F)
+    best = _best_feasible(Fm, feas)
     picks, info, converged = [], [], False
-    if math.isfinite(best) and (q > 1 or it % 2 == 1):
-        centre = search.U[np.flatnonzero(feas)[np.argmin(search.F[feas])]]
-        u = _mean_minimum(models, centre, search.radius, rng, n_candidates)
+    centre = search.U[np.flatnonzero(feas)[np.argmin(Fm[feas])]] if math.isfinite(best) else None
+    if centre is not None and (q > 1 or it % 2 == 1):
+        u = _mean_minimum(models, centre, search.radius, rng, opts.n_candidates)
         if search.is_new(u):
             picks.append(u)
-            info.append(_row("exploit", it, [v[0] for v in models.predict(u)], math.nan, search.radius))
+            info.append(_row("exploit", it, opts.true_prediction(models, u), math.nan, search.radius))
         else:
             converged = True
-    anchors = search.U[np.argsort(np.where(feas, search.F, np.inf))[:3]]
+    anchors = search.U[np.argsort(np.where(feas, Fm, np.inf))[:3]]
+    box = (np.clip(centre - search.radius, 0, 1), np.clip(centre + search.radius, 0, 1)) \
+        if local and centre is not None else None
     believed, top = models, math.inf
     for k in range(max(q - len(picks), 1)):
-        if k > 0 or picks:
-            believed = believed.believe(picks[-1], seed) if picks else believed
-        u, a = _maximise(_acquisition(believed, best), search.U.shape[1], rng, anchors, n_candidates)
+        if picks:
+            believed = believed.believe(picks[-1], seed)
+        avoid = np.vstack([search.U, *[p[None, :] for p in picks]])
+        u, a = _maximise(_acquisition(believed, best, avoid, opts.min_spacing), search.U.shape[1], rng, anchors,
+                         opts.n_candidates, box)
         if k == 0:
             top = a / ei_scale if math.isfinite(best) else math.inf
-        if len(picks) >= q or (math.isfinite(best) and a < 0.01 * ei_tol * ei_scale):
+        if len(picks) >= q or (math.isfinite(best) and a < 0.01 * opts.ei_tol * ei_scale) or a <= 0:
             break
         if search.is_new(u, picks):
             picks.append(u)
-            info.append(_row("explore", it, [v[0] for v in models.predict(u)], a, search.radius))
+            info.append(_row("explore", it, opts.true_prediction(models, u), a, search.radius))
     return picks, info, top, converged
 
 
@@ -410,12 +511,13 @@ def _update_radius(search: _Search, best_before: float, constraints, r_min: floa
 
 
 def _initial(search, evaluate, lo, hi, m, n_initial, initial, seed):
-    """The given rows (``initial``: (X, f, G) already evaluated) and a Latin hypercube of the rest."""
+    """The given rows (``initial``: (X, f[, G[, P]]) already evaluated) and a Latin hypercube of the rest."""
     if initial is not None:
         X0 = np.atleast_2d(np.asarray(initial[0], dtype=float))
-        f0, g0 = _as_outputs(tuple(initial[1:]) if m else initial[1], X0.shape[0], m)
+        k = search.P.shape[1]
+        out = tuple(initial[1:]) if (m or k) else initial[1]
         search.U = (X0 - lo) / (hi - lo)
-        search.F, search.G = f0, g0
+        search.F, search.G, search.P = _as_outputs(out, X0.shape[0], m, k)
         search.rows.extend(_row("given", 0) for _ in range(X0.shape[0]))
     n_new = max(int(n_initial) - search.U.shape[0], 0)
     if n_new:
@@ -423,16 +525,16 @@ def _initial(search, evaluate, lo, hi, m, n_initial, initial, seed):
         _evaluate(search, evaluate, U, lo, hi, m, [_row("initial", 0) for _ in range(n_new)])
 
 
-def _finish(search, models, constraints, evaluate, lo, hi, m, rng, it, n_candidates, budget_left) -> str:
+def _finish(search, models, evaluate, lo, hi, m, rng, it, opts: _Options, budget_left) -> str:
     """Evaluate the constrained minimum of the final posterior mean unless it is an evaluated point."""
-    feas = search.feasible(constraints)
+    feas = search.feasible(models.constraints)
     if not np.any(feas) or budget_left < 1:
         return "" if np.any(feas) else "; no feasible evaluation found"
     centre = search.U[np.flatnonzero(feas)[np.argmin(search.F[feas])]]
-    u = _mean_minimum(models, centre, 0.5, rng, n_candidates)
+    u = _mean_minimum(models, centre, 0.5, rng, opts.n_candidates)
     if not search.is_new(u):
         return "; the surrogates' optimum is an evaluated point"
-    _evaluate(search, evaluate, u[None, :], lo, hi, m, [_row("verify", it, [v[0] for v in models.predict(u)])])
+    _evaluate(search, evaluate, u[None, :], lo, hi, m, [_row("verify", it, opts.true_prediction(models, u))])
     return "; the surrogates' final optimum verified by a true evaluation"
 
 
@@ -456,8 +558,9 @@ def _history(search: _Search, names, constraints, lo, hi) -> pd.DataFrame:
 def constrained_minimize(evaluate, bounds, constraints=(), *, names=None, n_initial: int | None = None,
                          initial=None, batch_size: int = 1, max_evaluations: int = 40, ei_tol: float = 1e-3,
                          patience: int = 2, trust_radius: float = 0.2, min_radius: float = 1e-3,
-                         n_candidates: int = 2000, n_restarts: int = 3, seed: int = 0,
-                         callback=None) -> OptimizationResult:
+                         n_candidates: int = 2000, n_restarts: int = 3, min_spacing: float = 0.01,
+                         log_objective: bool = False, local_share: float = 0.25, n_parts: int = 0,
+                         combine: str = "max", seed: int = 0, callback=None) -> OptimizationResult:
     """Minimise an expensive function over a box under constraints, on GP surrogates (module docstring).
 
     Parameters
@@ -493,10 +596,26 @@ def constrained_minimize(evaluate, bounds, constraints=(), *, names=None, n_init
         Random candidates of each acquisition maximisation.
     n_restarts : int
         Restarts of the GP likelihood optimiser.
+    min_spacing : float
+        Smallest distance in the unit cube of an exploration point from the evaluated points and the batch [-]
+        (refinement closer than that is the exploitation point's task); 0 disables it.
+    log_objective : bool
+        Model log f instead of f (a positive objective spanning orders of magnitude, or with a steep plateau);
+        the predictions in the history are then the median exp(mu) and the first-order std exp(mu) s.
+    local_share : float
+        Share of the budget at its end during which the exploration points too are sought inside the trust
+        region (a local phase that refines the best basin found).
+    n_parts, combine : int, {"max", "min", "mean"}
+        A composite objective f = combine(p_1, ..., p_k) of ``n_parts`` parts (e.g. a response at each of several
+        operating points, f their worst): ``evaluate`` then returns ``(f, G, P)`` with P of shape (n, k) (G may be
+        None without constraints), each part gets its own GP and f is predicted as ``combine`` of them (class
+        ``_Models``): the kink where two parts cross, often the optimum of a worst case, stays sharp.
     seed : int
         Seed of the initial design, the candidates and the GP restarts.
     callback : callable, optional
         Called with the history DataFrame after each iteration.
+
+    The initial ``(X, f[, G[, P]])`` follows the shape of ``evaluate``'s return.
 
     Returns
     -------
@@ -506,12 +625,13 @@ def constrained_minimize(evaluate, bounds, constraints=(), *, names=None, n_init
     """
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one thread is fastest on a shared machine
         return _minimize(evaluate, bounds, tuple(constraints), names, n_initial, initial, batch_size,
-                         max_evaluations, ei_tol, patience, trust_radius, min_radius, n_candidates, n_restarts, seed,
-                         callback)
+                         max_evaluations, patience, trust_radius, min_radius, n_restarts, seed, callback,
+                         _Options(int(n_candidates), float(ei_tol), float(min_spacing), bool(log_objective),
+                                  float(local_share), int(n_parts), _check_combine(combine)))
 
 
-def _minimize(evaluate, bounds, constraints, names, n_initial, initial, batch_size, max_evaluations, ei_tol, patience,
-              trust_radius, min_radius, n_candidates, n_restarts, seed, callback) -> OptimizationResult:
+def _minimize(evaluate, bounds, constraints, names, n_initial, initial, batch_size, max_evaluations, patience,
+              trust_radius, min_radius, n_restarts, seed, callback, opts: _Options) -> OptimizationResult:
     """The search of :func:`constrained_minimize` (its parameters)."""
     m = len(constraints)
     bounds = np.asarray(bounds, dtype=float)
@@ -522,45 +642,52 @@ def _minimize(evaluate, bounds, constraints, names, n_initial, initial, batch_si
     if len(names) != lo.size:
         raise ValueError(f"names must give one name per input ({lo.size}), {len(names)} were given")
     rng = np.random.default_rng(seed)
-    search = _Search(np.zeros((0, lo.size)), np.zeros(0), np.zeros((0, m)), [], float(trust_radius))
+    search = _Search(np.zeros((0, lo.size)), np.zeros(0), np.zeros((0, m)), [], float(trust_radius),
+                     np.zeros((0, opts.n_parts)))
     _initial(search, evaluate, lo, hi, m, n_initial, initial, seed)
     used = lambda: len(search.rows) - n_given  # noqa: E731
     it, reason, models = 0, "", None
     while not reason:
         it += 1
         ok = search.ok()
-        models = _Models(search.U[ok], search.F[ok], search.G[ok], constraints, seed + it, n_restarts)
+        models = opts.models(search, constraints, seed + it, n_restarts)
         room = max_evaluations - used() - 1  # one reserved for the verification
         if room < 1:
             reason = f"budget of {max_evaluations} evaluations reached"
             break
         best_before = _best_feasible(search.F, search.feasible(constraints))
-        scale = max(float(np.ptp(search.F[ok])), _STD_FLOOR)
-        picks, info, top, converged = _propose(search, models, min(int(batch_size), room), rng, it, n_candidates,
-                                               constraints, seed + it, scale, ei_tol)
+        scale = max(float(np.ptp(opts.model_values(search.F[ok]))), _STD_FLOOR)
+        local = max_evaluations - used() <= opts.local_share * max_evaluations
+        picks, info, top, converged = _propose(search, models, min(int(batch_size), room), rng, it, opts, seed + it,
+                                               scale, local)
         if not picks:  # nothing the surrogates expect to gain: a space-filling point guards against a false stop
-            picks, info = [_space_filling(search, rng, n_candidates)], [_row("space-filling", it)]
+            picks, info = [_space_filling(search, rng, opts.n_candidates)], [_row("space-filling", it)]
         _evaluate(search, evaluate, np.array(picks), lo, hi, m, info)
         _update_radius(search, best_before, constraints, min_radius, 0.5)
         local_done = converged or search.radius <= min_radius
-        search.quiet = search.quiet + 1 if (top < ei_tol and local_done) else 0
+        search.quiet = search.quiet + 1 if (top < opts.ei_tol and local_done) else 0
         if search.quiet >= patience:
-            reason = f"converged: largest constrained EI below {ei_tol:g} of the objective's range and the " \
+            reason = f"converged: largest constrained EI below {opts.ei_tol:g} of the objective's range and the " \
                      f"local search at its smallest step, {patience} iterations in a row"
         if callback is not None:
             callback(_history(search, names, constraints, lo, hi))
-    ok = search.ok()
-    models = _Models(search.U[ok], search.F[ok], search.G[ok], constraints, seed + it + 1, n_restarts)
-    reason += _finish(search, models, constraints, evaluate, lo, hi, m, rng, it, n_candidates,
-                      max_evaluations - used())
+    models = opts.models(search, constraints, seed + it + 1, n_restarts)
+    reason += _finish(search, models, evaluate, lo, hi, m, rng, it, opts, max_evaluations - used())
     return _result(search, names, constraints, lo, hi, reason, used(), _settings(locals()))
+
+
+def _check_combine(combine: str) -> str:
+    if combine not in _COMBINE:
+        raise ValueError(f"combine must be one of {sorted(_COMBINE)}, {combine!r} was given")
+    return combine
 
 
 def _settings(params: dict) -> dict:
     """The call's settings (provenance of the result)."""
-    keys = ("batch_size", "max_evaluations", "n_initial", "ei_tol", "patience", "trust_radius", "min_radius",
-            "n_candidates", "n_restarts", "seed")
+    keys = ("batch_size", "max_evaluations", "n_initial", "patience", "trust_radius", "min_radius", "n_restarts",
+            "seed")
     out = {k: params[k] for k in keys}
+    out.update(dataclasses.asdict(params["opts"]))
     out.update(bounds=params["bounds"].tolist(), names=list(params["names"]),
                constraints=[{"name": c.name, "lower": c.lower, "upper": c.upper, "slack": c.slack}
                             for c in params["constraints"]],
