@@ -9,11 +9,12 @@ mesh at either torque. The grid is ``n_grid x n_grid`` design points (x 2 torque
 :func:`doe.design_runs.evaluate_design` on one worker; it is cached in ``DIR/grid.parquet`` (a design dataset
 with the design's content hash: a changed design file or grid size recomputes it, ``--fresh`` forces it). The
 optimiser is :func:`studies.design_optimize.optimize_design` with ``--budget`` design points in all (initial Latin
-hypercube, batches, verification) on the same worker, written to ``DIR/optimizer``. The target: the optimiser's
+hypercube, batches, verification; the baseline, no relief, is the first of them) on the same worker, once per
+``--seeds`` seed, each written to ``DIR/optimizer-seed<S>``. The target: the optimiser's
 verified optimum within 2 % of the grid's best feasible objective with at most 1/5 of the grid's dynamic runs.
 Wall times are given beside a machine reference, one 242 x 242 ``scipy.linalg.lu_factor`` timed in the same run
-(median of 20). Writes ``DIR/bench_design_optimizer.json`` and ``DIR/grid_vs_optimizer.png`` (the grid's true
-objective with the optimiser's runs) and prints the summary as JSON.
+(median of 20). Writes ``DIR/bench_design_optimizer.json`` and ``DIR/grid_vs_optimizer_seed<S>.png`` (the grid's
+true objective with the optimiser's runs) and prints the summary as JSON.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import scipy.linalg
 
 from doe.design_runs import design_provenance, evaluate_design, load_design_dataset, write_design_dataset
@@ -102,14 +104,30 @@ def plot(space, frame, history, path: Path, n_grid: int) -> None:
     plt.close(fig)
 
 
+def optimizer_run(space, out: Path, seed: int, args, grid_summary: dict, frame) -> dict:
+    """One optimiser run (its own seed) against the grid's best."""
+    t0 = time.perf_counter()
+    report = optimize_design(space, out / f"optimizer-seed{seed}", budget=args.budget, n_initial=args.n_initial,
+                             batch_size=args.batch, seed=seed, workers=1)
+    wall = time.perf_counter() - t0
+    gap = report["optimum"]["objective"] / grid_summary["objective"] - 1.0
+    share = report["n_dynamic_runs"] / grid_summary["n_dynamic_runs"]
+    history = pd.read_csv(out / f"optimizer-seed{seed}" / "optimize_history.csv")
+    plot(space, frame, history, out / f"grid_vs_optimizer_seed{seed}.png", args.n_grid)
+    return {"seed": seed, "wall_time_s": wall, "gap_to_grid_best": gap, "run_share": share,
+            "met": bool(gap <= TARGET and share <= RUN_SHARE and report["optimum"]["feasible"]),
+            **{k: report[k] for k in ("optimum", "baseline", "n_true_points", "n_dynamic_runs", "stop_reason",
+                                      "improvement")}}
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--n-grid", type=int, default=15)
-    ap.add_argument("--budget", type=int, default=45)
+    ap.add_argument("--budget", type=int, default=45, help="design points of the optimiser, baseline included")
     ap.add_argument("--n-initial", type=int, default=12)
     ap.add_argument("--batch", type=int, default=3)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", default="0,1,2,3,4,5", help="optimiser seeds, comma-separated (one run each)")
     ap.add_argument("--fresh", action="store_true", help="recompute the grid even if it is cached")
     ap.add_argument("--grid-only", action="store_true", help="only compute (or load) the grid")
     args = ap.parse_args(argv)
@@ -118,20 +136,13 @@ def main(argv=None) -> dict:
     lu_before = lu_reference()
     frame, grid_wall, cached = grid(space, args.n_grid, args.out / "grid.parquet", args.fresh)
     summary = {"design": str(DESIGN), "design_hash": space.content_hash(), "grid": grid_best(space, frame),
-               "grid_wall_time_s": grid_wall, "grid_cached": cached}
+               "grid_wall_time_s": grid_wall, "grid_cached": cached, "target": TARGET, "run_share_limit": RUN_SHARE}
     if not args.grid_only:
-        t0 = time.perf_counter()
-        report = optimize_design(space, args.out / "optimizer", budget=args.budget, n_initial=args.n_initial,
-                                 batch_size=args.batch, seed=args.seed, workers=1)
-        summary["optimizer_wall_time_s"] = time.perf_counter() - t0
-        summary["optimizer"] = {k: report[k] for k in ("optimum", "baseline", "n_true_points", "n_dynamic_runs",
-                                                       "stop_reason", "improvement")}
-        gap = report["optimum"]["objective"] / summary["grid"]["objective"] - 1.0
-        share = report["n_dynamic_runs"] / summary["grid"]["n_dynamic_runs"]
-        summary.update(gap_to_grid_best=gap, run_share=share,
-                       met=bool(gap <= TARGET and share <= RUN_SHARE and report["optimum"]["feasible"]))
-        history = __import__("pandas").read_csv(args.out / "optimizer" / "optimize_history.csv")
-        plot(space, frame, history, args.out / "grid_vs_optimizer.png", args.n_grid)
+        runs = [optimizer_run(space, args.out, int(s), args, summary["grid"], frame) for s in args.seeds.split(",")]
+        summary["optimizer_runs"] = runs
+        summary["met_share"] = sum(r["met"] for r in runs) / len(runs)
+        summary["median_gap_to_grid_best"] = statistics.median(r["gap_to_grid_best"] for r in runs)
+        summary["median_optimizer_wall_time_s"] = statistics.median(r["wall_time_s"] for r in runs)
     summary["lu_242_s"] = statistics.median([lu_before, lu_reference()])
     (args.out / "bench_design_optimizer.json").write_text(json.dumps(summary, indent=2, default=str))
     print(json.dumps(summary, indent=2, default=str))
