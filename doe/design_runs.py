@@ -1,19 +1,19 @@
 """Design points of the gear system through true dynamic runs: one gearbox copy, one run per scenario.
 
-The oracle of the design level (docs/design.md): a design point ``x`` of a :class:`doe.design_space.DesignSpace`
-is the base gearbox with the gearbox variables' values (:meth:`~doe.design_space.DesignSpace.gearbox_at`, validated
+The oracle of the design level (docs/design.md): a design point ``x`` of a :class:`doe.design_file.DesignSpace`
+is the base gearbox with the gearbox variables' values (:meth:`~doe.design_file.DesignSpace.gearbox_at`, validated
 like a file), run by :func:`dynamics.simulate.simulate` at each scenario's sun speed and torque; the responses of
 each run are the flat ``<scope>.<quantity>`` numbers of :func:`dynamics.responses.system_responses`, stored per
 scenario as ``<response>@<label>`` columns, and the objective and constraints of the design file are reduced from them
-(:func:`doe.design_space.objective_and_constraints`).
+(:func:`doe.design_file.objective_and_constraints`).
 
 :func:`evaluate_design` runs the points on the DOE's task runner (:func:`doe.sweep_runner.run_tasks`: in this
-process, on local worker processes, each on one BLAS thread, or on a Dask cluster), in batches; each finished
-batch's rows are appended to a checkpoint journal (:class:`doe.checkpoint.Journal`, keyed by the points, the design's
-content hash, the lubrication's provenance and the code), so an interrupted run loses at most the batch in flight and
-``resume=True`` runs only the rest. A scenario whose integration diverges or is refused is recorded (NaN responses,
-``status`` ``failed`` with the reason), never raised. The rows are sorted by index; only the wall times are
-measurements.
+process, on local worker processes, each on one BLAS thread, or on a Dask cluster), in batches (two points per
+local worker, :data:`DASK_BATCH` on Dask); each finished batch's rows are appended to a checkpoint journal
+(:class:`doe.checkpoint.Journal`, keyed by the points, the design's content hash, the lubrication's provenance and
+the code), so an interrupted run loses at most the batch in flight and ``resume=True`` runs only the rest. A
+scenario whose integration diverges or is refused is recorded (NaN responses, ``status`` ``failed`` with the
+reason), never raised. The rows are sorted by index; only the wall times are measurements.
 
 :func:`write_design_dataset` / :func:`load_design_dataset` store a design as Parquet, replaced atomically
 (:func:`doe.files.write_atomic`), with its metadata (the design, the design file's hash, the base gearbox's content
@@ -36,7 +36,7 @@ import pyarrow.parquet as pq
 
 from doe.checkpoint import Journal, Memory, run_key
 from doe.datahash import content_hash
-from doe.design_space import DesignSpace, objective_and_constraints, scenario_column
+from doe.design_file import DesignSpace, objective_and_constraints, scenario_column
 from doe.files import read_parquet, write_atomic
 from doe.sweep_runner import run_tasks
 from dynamics.integrate import InstabilityError
@@ -46,11 +46,14 @@ from dynamics.simulate import simulate
 from tehl_solver.provenance import canonical_json
 
 __all__ = ["DESIGN_METADATA_KEY", "run_responses", "design_point", "evaluate_design", "design_columns",
-           "response_columns", "design_provenance", "write_design_dataset", "load_design_dataset", "BATCH_PER_WORKER"]
+           "response_columns", "design_provenance", "write_design_dataset", "load_design_dataset", "BATCH_PER_WORKER",
+           "DASK_BATCH"]
 
 DESIGN_METADATA_KEY = b"tribodyn-design"
 BATCH_PER_WORKER = 2
-"""Points per worker in one batch of :func:`evaluate_design` (a batch is journaled when it is done)."""
+"""Points per local worker in one batch of :func:`evaluate_design` (a batch is journaled when it is done)."""
+DASK_BATCH = 32
+"""Points in one batch on a Dask cluster (whose size this process does not know)."""
 _MEASURED = ("wall_time",)
 
 
@@ -78,7 +81,7 @@ def design_point(task: Mapping) -> dict:
     for scenario in space.scenarios:
         speed, torque = space.operating_at(x, scenario)
         t0 = time.perf_counter()
-        responses = {}
+        responses, result = {}, None
         if gearbox is not None:
             try:
                 result = simulate(gearbox, speed, torque, duration=space.duration, lubrication=task["lubrication"])
@@ -87,12 +90,22 @@ def design_point(task: Mapping) -> dict:
                 reasons.append(f"{scenario.label}: {type(exc).__name__}: {exc}"[:500])
         for name in response_columns(space):
             row[scenario_column(name, scenario)] = float(responses.get(name, math.nan))
+        row.update(_out_of_box(result, scenario.label))
         row[f"wall_time@{scenario.label}"] = time.perf_counter() - t0
     objective, constraints = objective_and_constraints(space, row)
     row.update({"objective": objective, **constraints})
     row.update({"status": "failed" if reasons else "ok", "reason": "; ".join(reasons),
                 "wall_time": time.perf_counter() - start})
     return row
+
+
+def _out_of_box(result, label: str) -> dict[str, float]:
+    """The film models' out-of-box shares of a lubricated run: the worst mesh's share of pair-steps whose load left
+    the table's w range, and of positions with R, srr or u_e outside the box [-] (NaN: dry or failed)."""
+    report = None if result is None else result.out_of_box
+    worst = (report or {}).get("worst", {})
+    return {f"out_of_box_load@{label}": float(worst.get("out_of_box", math.nan)),
+            f"out_of_box_kinematic@{label}": float(worst.get("kinematic_fraction", math.nan))}
 
 
 def response_columns(space: DesignSpace) -> tuple[str, ...]:
@@ -106,6 +119,7 @@ def response_columns(space: DesignSpace) -> tuple[str, ...]:
 def design_columns(space: DesignSpace) -> list[str]:
     """The columns of a design frame, in order."""
     per_scenario = [scenario_column(r, s) for s in space.scenarios for r in response_columns(space)]
+    per_scenario += [f"out_of_box_{kind}@{s.label}" for s in space.scenarios for kind in ("load", "kinematic")]
     return (["index", *space.names, *per_scenario, "objective", *(c.name for c in space.constraints),
              "status", "reason", "wall_time", *(f"wall_time@{s.label}" for s in space.scenarios)])
 
@@ -167,7 +181,7 @@ def evaluate_design(space: DesignSpace, X, *, lubrication=None, workers: int | N
     try:
         todo = [{"index": i, "x": X[i - first_index].tolist(), "space": space, "lubrication": law}
                 for i in indices if i not in store.rows]
-        size = max(1, BATCH_PER_WORKER * (workers or os.cpu_count() or 1)) if scheduler is None else max(1, len(todo))
+        size = BATCH_PER_WORKER * (workers or os.cpu_count() or 1) if scheduler is None else DASK_BATCH
         for start in range(0, len(todo), size):
             batch = todo[start:start + size]
             for row in run_tasks(design_point, batch, workers=None if scheduler else workers, scheduler=scheduler):

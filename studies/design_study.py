@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from doe.design_file import DesignSpace, load_design, scenario_column
 from doe.design_runs import design_provenance, evaluate_design, load_design_dataset, write_design_dataset
-from doe.design_space import DesignSpace, load_design, scenario_column
 from doe.lhs import latin_hypercube
 from studies.surrogate_models import surrogate_lubrication
 from surrogates.compare import compare_families
@@ -38,25 +38,28 @@ from surrogates.registry import save_model
 from surrogates.sensitivity import sobol_indices
 from tehl_solver.provenance import json_default
 
-__all__ = ["DEFAULT_DESIGN_FAMILIES", "SMOOTH_R2", "design_lubrication", "sample_design", "design_outputs",
-           "fit_design", "checkpoint_for", "design_fit"]
+__all__ = ["DEFAULT_DESIGN_FAMILIES", "SMOOTH_R2", "CONSTANT_SPAN", "design_lubrication", "sample_design",
+           "design_outputs", "fit_design", "checkpoint_for", "design_fit"]
 
 log = logging.getLogger(__name__)
 
 DEFAULT_DESIGN_FAMILIES = ("rsm:quadratic", "gp", "mlp")
 """Families fitted by :func:`fit_design`: a complete quadratic response surface, the Gaussian process, the MLP."""
+CONSTANT_SPAN = 1e-6
+"""Relative range [-] on the test design at or below which an output counts as constant: what is left there is
+round-off and solver tolerance (a backlash that never opens moves the forces by about 1e-9 of their size)."""
 SMOOTH_R2 = 0.9
 """Best hold-out R2 below which an output is flagged as not well predicted (not smooth over the box, or too few
 points for its features)."""
 
 
-def design_lubrication(space: DesignSpace, *, allow_foreign: bool = False, out_of_box: str = "warn"):
+def design_lubrication(space: DesignSpace, *, allow_foreign: bool = False):
     """None for a dry design; for ``tehl`` the film surrogates of ``design.models`` checked against the base gearbox
-    (:func:`studies.surrogate_models.surrogate_lubrication`)."""
+    (:func:`studies.surrogate_models.surrogate_lubrication`), with the design's ``out_of_box`` policy."""
     if space.lubrication == "dry":
         return None
     return surrogate_lubrication(Path(space.models), gearbox=space.gearbox, allow_foreign=allow_foreign,
-                                 out_of_box=out_of_box)
+                                 out_of_box=space.out_of_box)
 
 
 def checkpoint_for(out: str | Path) -> Path:
@@ -72,7 +75,7 @@ def sample_design(design, n: int, seed: int, out: str | Path, *, workers: int | 
     Parameters
     ----------
     design : path or DesignSpace
-        The design file (:func:`doe.design_space.load_design`) or a checked design.
+        The design file (:func:`doe.design_file.load_design`) or a checked design.
     n, seed : int
         Points (>= 2) and seed (>= 0) of the Latin hypercube; another seed gives an independent test design.
     out : path
@@ -190,7 +193,7 @@ def fit_design(design, data, test, *, families: Sequence[str] = DEFAULT_DESIGN_F
     comparison = compare_families(X, Y, Xt, Yt, families, box=space.bounds, output_names=outputs,
                                   params={f: {"input_names": list(space.names)} for f in families})
     model_ids = _register(registry, comparison, space, meta, test_meta) if registry is not None else {}
-    best = _best(comparison, outputs)
+    best = _best(comparison, outputs, Yt)
     sobol = _sobol(comparison, space, best, n_base, seed)
     table = comparison.table
     return {"design": space.name, "design_hash": space.content_hash(), "n_train": int(X.shape[0]),
@@ -201,15 +204,20 @@ def fit_design(design, data, test, *, families: Sequence[str] = DEFAULT_DESIGN_F
             "registry": None if registry is None else str(registry), "smooth_r2": SMOOTH_R2}
 
 
-def _best(comparison, outputs: Sequence[str]) -> dict:
-    """Per output: the family with the best hold-out R2, its R2 and RMSE, and a note where it falls short."""
+def _best(comparison, outputs: Sequence[str], Y_test: np.ndarray) -> dict:
+    """Per output: the family with the best hold-out R2, its R2 and RMSE, and a note where it falls short.
+
+    An output whose range on the test design is at most :data:`CONSTANT_SPAN` of its magnitude is constant to
+    round-off (e.g. a tip-relief amount with a zero relief length): its R2 says nothing, and no family is chosen.
+    """
     out = {}
-    for name in outputs:
+    for j, name in enumerate(outputs):
         rows = comparison.table[comparison.table["output"] == name]
         finite = rows[np.isfinite(rows["r2"].to_numpy(dtype=float))]
-        if finite.empty:
+        y = Y_test[:, j]
+        if finite.empty or np.ptp(y) <= CONSTANT_SPAN * np.max(np.abs(y)):
             out[name] = {"family": None, "r2": math.nan, "rmse": float(rows["rmse"].min()),
-                         "note": "constant on the test design (no R2)"}
+                         "note": f"constant on the test design (range {np.ptp(y):.3g}): no R2, no Sobol' indices"}
             continue
         row = finite.loc[finite["r2"].idxmax()]
         r2 = float(row["r2"])
@@ -251,7 +259,7 @@ def _register(registry, comparison, space: DesignSpace, meta: dict, test_meta: d
 
 def design_fit(design, *, data=None, test=None, out=None, n_train: int = 40, n_test: int = 20, seed: int = 0,
                workers: int | None = 1, scheduler: str | None = None, families: Sequence[str] = DEFAULT_DESIGN_FAMILIES,
-               registry: str | Path | None = None, n_base: int = 1024) -> dict:
+               outputs: Sequence[str] | None = None, registry: str | Path | None = None, n_base: int = 1024) -> dict:
     """``design fit``: fit on given datasets, or first sample a training and an independent test design.
 
     Without ``data`` and ``test``, ``out`` (a folder) receives ``train.parquet`` (Latin hypercube of ``n_train``
@@ -274,7 +282,8 @@ def design_fit(design, *, data=None, test=None, out=None, n_train: int = 40, n_t
             sampled[name] = sample_design(space, n, s, path, workers=workers, scheduler=scheduler)
     if registry is None and out is not None:
         registry = out / "design-registry.parquet"
-    report = fit_design(space, data, test, families=families, registry=registry, n_base=n_base, seed=seed)
+    report = fit_design(space, data, test, families=families, outputs=outputs, registry=registry, n_base=n_base,
+                        seed=seed)
     report.update({"data": str(data), "test": str(test), "sampled": sampled})
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""The design file of the gear system (doe.design_space): checks against the gearbox schema and [operating]."""
+"""The design file of the gear system (doe.design_file): checks against the gearbox schema and [operating]."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from doe.design_space import (
+from doe.design_file import (
     TEHL_FIXED_KEYS,
     DesignError,
     load_design,
@@ -82,6 +82,7 @@ def test_content_hash_follows_the_file_text_and_the_bounds():
     ({"design_extra": "lubrication = \"wet\""}, ["design.lubrication", "'wet'"]),
     ({"design_extra": "speed_rpm = 9000.0"}, ["design.speed_rpm", "envelope"]),
     ({"design_extra": "colour = 1"}, ["unknown key 'colour'"]),
+    ({"design_extra": 'out_of_box = "ignore"'}, ["design.out_of_box must be one of warn, raise, clip"]),
 ])
 def test_bad_variables_name_the_key_and_the_rule(kwargs, words):
     with pytest.raises(DesignError) as info:

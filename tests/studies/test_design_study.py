@@ -13,15 +13,18 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+import doe.design_runs as doe_design_runs
+from doe.design_file import parse_design
 from doe.design_runs import (
     design_columns,
+    design_provenance,
     evaluate_design,
     load_design_dataset,
     write_design_dataset,
 )
-from doe.design_space import parse_design
 from dynamics.gearbox import load_gearbox, with_values
 from dynamics.integrate import InstabilityError
+from dynamics.lubrication import TabulatedLubrication
 from dynamics.simulate import simulate
 from studies.design_adaptive import adaptive_design, round_checkpoint
 from studies.design_study import fit_design, sample_design
@@ -76,7 +79,8 @@ def test_a_design_point_is_the_direct_run_of_its_gearbox(space):
                                                          row["gearbox.contact_loss_share@150Nm"])
     # the variable reaches the run: 10 um of relief changes the planet-ring force fluctuation by more than 10 %
     assert abs(frame.loc[0, "objective"] / frame.loc[1, "objective"] - 1.0) > 0.1
-    assert math.isnan(row["gearbox.min_lambda@50Nm"])  # dry: no film
+    assert math.isnan(row["gearbox.min_lambda@50Nm"])  # dry: no film, no film model's box
+    assert math.isnan(row["out_of_box_load@50Nm"])
 
 
 def test_resume_reads_the_journal_and_a_foreign_journal_is_refused(space, tmp_path, monkeypatch):
@@ -143,6 +147,7 @@ def _synthetic(space, path, n, seed):
     frame["index"] = np.arange(n)
     frame[list(space.names)] = X
     frame["objective"] = 1000.0 + 500.0 * unit[:, 0] + 250.0 * unit[:, 1]
+    frame["max(gearbox.contact_loss_share)"] = 0.25 + 1e-12 * unit[:, 0]  # constant but for round-off
     frame["status"], frame["reason"] = "ok", ""
     write_design_dataset(path, frame, {"design_hash": space.content_hash(), "seed": seed})
     return path
@@ -152,8 +157,10 @@ def test_fit_design_scores_and_sobol_of_an_exact_function(space, tmp_path):
     train = _synthetic(space, tmp_path / "a.parquet", 30, 0)
     test = _synthetic(space, tmp_path / "b.parquet", 15, 1)
     registry = tmp_path / "reg.parquet"
-    report = fit_design(space, train, test, families=("rsm:quadratic", "gp"), outputs=["objective"],
-                        registry=registry, n_base=1024)
+    report = fit_design(space, train, test, families=("rsm:quadratic", "gp"),
+                        outputs=["objective", "max(gearbox.contact_loss_share)"], registry=registry, n_base=1024)
+    assert report["best"]["max(gearbox.contact_loss_share)"]["family"] is None
+    assert "constant on the test design" in report["best"]["max(gearbox.contact_loss_share)"]["note"]
     best = report["best"]["objective"]
     assert best["r2"] > 0.9999 and best["note"] == ""
     # Sobol' indices of an additive linear function of independent uniform inputs: S_i = c_i^2 / sum c^2
@@ -181,3 +188,59 @@ def test_adaptive_design_runs_rounds_to_its_budget(tmp_path):
     if report["stopped"] == "budget":
         assert len(frame) == 14 and report["rounds"] == 2
     assert not round_checkpoint(out, 0).exists()
+
+
+class LinearFilm:
+    """A film predictor with a known law (h_c = 1 um - 1e-12 w, friction 0.05 w sign(srr)), named like a
+    registered model; module-level, so that the runner could ship it to worker processes."""
+
+    model_id_, family = "linear-film-test", "test"
+
+    def predict(self, X):
+        R, srr, u_e, w = np.asarray(X).T
+        return np.column_stack([1.0e-6 - 1.0e-12 * w, 0.05 * w * np.sign(srr)])
+
+
+def test_a_tehl_design_runs_with_its_film_model_and_records_it():
+    tehl = parse_design(DESIGN.format(torques="[150.0]").replace(
+        'name = "tiny tip relief"', 'name = "t"\nlubrication = "tehl"\nmodels = "x"').replace(
+        '[[constraints]]\nresponse = "gearbox.contact_loss_share"\nmax = 0.0',
+        '[[constraints]]\nresponse = "gearbox.min_lambda"\nmin = 1.0'))
+    law = TabulatedLubrication(LinearFilm(), name="linear film", out_of_box="clip")
+    row = evaluate_design(tehl, [[10e-6, 2e-3]], lubrication=law).loc[0]
+    direct = simulate(tehl.gearbox_at([10e-6, 2e-3]), 3000.0, 150.0, duration=0.005, lubrication=law).responses
+    assert row["status"] == "ok"
+    assert row["gearbox.min_lambda@150Nm"] == direct["gearbox.min_lambda"]
+    # lambda = h_c / sigma with sigma = sqrt(pi/2) sqrt(2) 0.4 um (ground flanks): below the unloaded 1 um film's
+    assert 0.0 < row["min(gearbox.min_lambda)"] < 1.0e-6 / (math.sqrt(math.pi / 2) * math.sqrt(2) * 0.4e-6)
+    assert 0.0 <= row["out_of_box_load@150Nm"] <= 1.0  # recorded for every lubricated run
+    film = design_provenance(tehl, law)["film_models"]
+    assert film["models"]["planet-ring"]["model_id"] == "linear-film-test"
+
+
+def test_an_interrupted_adaptive_design_resumes_to_the_same_rows(tmp_path, monkeypatch):
+    space = parse_design(DESIGN.format(torques="[150.0]"))
+    settings = AdaptiveSettings(target_r2=0.999999, budget=14, n0=10, batch=4, n_candidates=64, confirm=1)
+    whole = adaptive_design(space, tmp_path / "whole.parquet", settings=settings, outputs=["objective"])
+    real, calls, ran = doe_design_runs.run_tasks, [], []
+
+    def interrupted(func, tasks, **kw):
+        calls.append(len(tasks))
+        if len(calls) == 7:  # round 0: 5 batches of 2 points; round 1: the second batch
+            raise KeyboardInterrupt
+        return real(func, tasks, **kw)
+
+    monkeypatch.setattr(doe_design_runs, "run_tasks", interrupted)
+    out = tmp_path / "cut.parquet"
+    with pytest.raises(KeyboardInterrupt):
+        adaptive_design(space, out, settings=settings, outputs=["objective"])
+    assert round_checkpoint(out, 1).exists() and not out.exists()
+    monkeypatch.setattr(doe_design_runs, "run_tasks", lambda func, tasks, **kw: ran.append(len(tasks)) or
+                        real(func, tasks, **kw))
+    resumed = adaptive_design(space, out, settings=settings, outputs=["objective"], resume=True)
+    assert sum(ran) == 2  # only the two points of the interrupted batch ran again
+    a, _ = load_design_dataset(tmp_path / "whole.parquet")
+    b, _ = load_design_dataset(out)
+    cols = [c for c in a.columns if not c.startswith("wall_time")]
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    assert resumed["history"] == whole["history"]
