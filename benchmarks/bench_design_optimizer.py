@@ -29,8 +29,8 @@ import numpy as np
 import pandas as pd
 import scipy.linalg
 
+from doe.design_file import load_design
 from doe.design_runs import design_provenance, evaluate_design, load_design_dataset, write_design_dataset
-from doe.design_space import load_design
 from studies.design_optimize import optimize_design
 
 DESIGN = Path(__file__).with_name("tip_relief_benchmark.toml")

@@ -1,6 +1,6 @@
 """Optimise a design file's objective under its constraints with true dynamic runs and GP surrogates.
 
-:func:`optimize_design` reads a design file (:func:`doe.design_space.load_design`), evaluates the gearbox as it is
+:func:`optimize_design` reads a design file (:func:`doe.design_file.load_design`), evaluates the gearbox as it is
 (the *baseline*: the base gearbox's values of the variables), and runs :func:`surrogates.optimize.
 constrained_minimize` with :func:`doe.design_runs.evaluate_design` as the true function: an initial Latin
 hypercube of true runs (or the rows of an existing design dataset of the same design), then batches chosen on the
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from doe.design_file import DesignSpace, load_design, scenario_column
 from doe.design_runs import (
     design_columns,
     design_point,
@@ -38,7 +39,6 @@ from doe.design_runs import (
     load_design_dataset,
     write_design_dataset,
 )
-from doe.design_space import DesignSpace, load_design, scenario_column
 from dynamics.schema import FIELDS
 from studies.design_study import design_lubrication
 from studies.html_report import write_html_report

@@ -20,7 +20,7 @@ import mimetypes
 import re
 from pathlib import Path
 
-__all__ = ["MAX_EMBED_BYTES", "heading_slug", "markdown_to_html", "write_html_report"]
+__all__ = ["MAX_EMBED_BYTES", "heading_slug", "markdown_to_html", "write_html_report", "design_optimization_section"]
 
 MAX_EMBED_BYTES = 2_000_000  #: largest non-image file embedded as a data URI [bytes]
 _IMAGES = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".svg": "image/svg+xml",
@@ -201,3 +201,16 @@ def write_html_report(md_path, out_path=None) -> Path:
     tmp.write_text(markdown_to_html(md_path))
     tmp.replace(out)
     return out
+
+
+def design_optimization_section(folder) -> str:
+    """One self-contained HTML ``<section>`` of a design optimisation (``design optimize``'s ``optimize.md`` in
+    ``folder``): baseline against the verified optimum, the history plot and table, the response surface, the
+    images embedded; for a report page that gathers several studies."""
+    path = Path(folder) / "optimize.md"
+    if not path.is_file():
+        raise ValueError(f"folder must hold a design optimisation's optimize.md, {str(path)!r} does not exist")
+    renderer = _Renderer(path.parent)
+    renderer.sections[path.resolve()] = "design-optimization"
+    body = renderer.render(path.read_text(), path.parent, "design-optimization-")
+    return f'<section class="design-optimization" id="design-optimization">{body}</section>'

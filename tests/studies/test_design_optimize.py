@@ -17,11 +17,12 @@ from typer.testing import CliRunner
 
 import studies.design_optimize as design_optimize
 from cli import app
+from doe.design_file import parse_design, scenario_column
 from doe.design_runs import design_columns, load_design_dataset, write_design_dataset
-from doe.design_space import parse_design, scenario_column
 from dynamics.gearbox import load_gearbox, with_values
 from dynamics.simulate import simulate
 from studies.design_optimize import baseline_point, optimize_design, surrogate_constraints
+from studies.html_report import design_optimization_section
 
 DESIGN = """
 [design]
@@ -180,3 +181,14 @@ def test_the_cli_runs_the_optimiser_and_refuses_a_bad_budget(tmp_path, stand_in,
     assert json.loads(res.output)["optimum"]["feasible"]
     bad = runner.invoke(app, ["design", "optimize", str(design), "--out", "opt2", "--budget", "1"])
     assert bad.exit_code == 2 and "--budget" in bad.output and bad.output.count("Error:") == 1
+
+
+def test_the_html_section_embeds_the_plots_and_refuses_a_folder_without_a_report(tmp_path, stand_in):
+    space = _space()
+    stand_in(space)
+    optimize_design(space, tmp_path, budget=8, n_initial=5, batch_size=2, seed=0)
+    section = design_optimization_section(tmp_path)
+    assert section.startswith('<section class="design-optimization"') and section.count("data:image/png;base64") == 2
+    assert "verified optimum" in section
+    with pytest.raises(ValueError, match="optimize.md"):
+        design_optimization_section(tmp_path / "nothing")
