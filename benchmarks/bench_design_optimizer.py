@@ -15,6 +15,22 @@ verified optimum within 2 % of the grid's best feasible objective with at most 1
 Wall times are given beside a machine reference, one 242 x 242 ``scipy.linalg.lu_factor`` timed in the same run
 (median of 20). Writes ``DIR/bench_design_optimizer.json`` and ``DIR/grid_vs_optimizer_seed<S>.png`` (the grid's
 true objective with the optimiser's runs) and prints the summary as JSON.
+
+Measured 2026-12-19 on the shared 2-core machine, one worker, the defaults (15 x 15 grid, 20 ms windows after a
+22 ms transient; optimiser budget 45 design points with the baseline, 12 initial, batches of 3, seeds 0-5); one
+242 x 242 LU took 0.68 ms in the same run:
+
+- grid: 225 points = 450 dynamic runs in 203 s (0.45 s a run, about 300 000 LU); best feasible objective 240.0 N
+  at 28.6 um, 2.86 mm (no relief: 2148.9 N); contact loss (5 points) only at 37-40 um with 2.5 mm or 3.9-4.6 mm;
+- optimiser: 84-90 dynamic runs (0.19-0.20 of the grid's), 46-70 s each (median 59 s, about 86 000 LU; of it
+  about 40 s dynamic runs, the rest the GP fits and the acquisition); verified optima 256.2 / 232.7 / 234.8 /
+  239.3 / 237.7 / 234.8 N for seeds 0-5, i.e. -3.1 % to +6.7 % of the grid's best; the target met for 5 of 6 seeds
+  (median -1.6 %: the optimiser's points are off the grid's nodes, and five of the six lie below the grid's best).
+  Seed 0 misses by 6.7 %: it refined a fourth valley (13.5 um, 4.40 mm; 256.2 N, both torques balanced at
+  252-256 N) and did not visit the deeper two. The surface has several narrow valleys of nearly equal depth,
+  each where the two torques' peak-to-peak cross (a kink of the max), about 0.2 mm wide in the length and a few um
+  in the amount, e.g. (13.9 um, 3.65 mm) at 235 N and (28 um, 2.87 mm) at 238 N; a 45-point budget finds one of
+  the deepest two in most, not all, starts.
 """
 
 from __future__ import annotations
