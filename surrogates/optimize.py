@@ -20,6 +20,12 @@ restarts; outputs standardised). Each iteration adds a batch of q true evaluatio
   to the models with its posterior mean as a fantasy value before the next is chosen. While no evaluation is
   feasible, the acquisition is the probability of feasibility alone (Gardner et al. 2014, section 3).
 
+Options: a composite objective f = max (min, mean) of k parts, each modelled by its own GP, its mean prediction the
+max of the parts' means (sharp where two parts cross) and its expected improvement a Monte Carlo estimate over the
+parts' predictions; the logarithm of a positive objective as the modelled value; a smallest distance of an
+exploration point from the evaluated points; a local phase at the end of the budget in which the exploration
+points too are sought inside the trust region.
+
 Stopping: the evaluation budget; or, for ``patience`` iterations in a row, a largest constrained EI below
 ``ei_tol`` times the range of the observed objective with the trust region at its smallest (or the exploitation
 point already evaluated). An iteration in which the surrogates propose no new point (the exploitation point is an

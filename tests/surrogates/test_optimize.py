@@ -171,3 +171,27 @@ def test_a_constraint_needs_an_end_and_an_evaluate_its_shapes():
         Constraint("g", lower=2.0, upper=1.0)
     with pytest.raises(ValueError, match="constraints of shape"):
         constrained_minimize(lambda X: (X[:, 0], X), [[0.0, 0.0], [1.0, 1.0]], [Constraint("g", upper=1.0)])
+
+
+def test_a_worst_case_of_two_parts_lands_on_their_crossing():
+    # min max((x - 1)^2 + y^2, (x + 1)^2 + y^2) on [-2, 2]^2: the parts cross at x = 0, f* = 1 at (0, 0)
+    # (each part alone has its minimum, 0, at x = +-1, where the max is 4)
+    def parts(X):
+        P = np.column_stack([(X[:, 0] - 1) ** 2 + X[:, 1] ** 2, (X[:, 0] + 1) ** 2 + X[:, 1] ** 2])
+        return P.max(axis=1), None, P
+
+    res = constrained_minimize(parts, [[-2.0, -2.0], [2.0, 2.0]], n_parts=2, combine="max", batch_size=2,
+                               max_evaluations=20, seed=0)
+    assert res.f - 1.0 < 5e-3 and np.allclose(res.x, [0.0, 0.0], atol=0.05)
+    assert res.settings["n_parts"] == 2 and res.settings["combine"] == "max"
+
+
+def test_the_log_objective_finds_branin_and_refuses_a_non_positive_value():
+    res = constrained_minimize(branin, [[-5.0, 0.0], [10.0, 15.0]], log_objective=True, batch_size=3,
+                               max_evaluations=30, seed=1)
+    assert res.f - 0.397887 < 2e-3
+    with pytest.raises(ValueError, match="log_objective needs a positive objective"):
+        constrained_minimize(lambda X: X[:, 0] - 0.5, [[0.0, 0.0], [1.0, 1.0]], log_objective=True,
+                             max_evaluations=8)
+    with pytest.raises(ValueError, match="combine must be one of"):
+        constrained_minimize(branin, [[-5.0, 0.0], [10.0, 15.0]], n_parts=2, combine="median")
