@@ -31,6 +31,10 @@ Measured 2026-12-19 on the shared 2-core machine, one worker, the defaults (15 x
   each where the two torques' peak-to-peak cross (a kink of the max), about 0.2 mm wide in the length and a few um
   in the amount, e.g. (13.9 um, 3.65 mm) at 235 N and (28 um, 2.87 mm) at 238 N; a 45-point budget finds one of
   the deepest two in most, not all, starts.
+
+Rerun from the cached grid (recomputed once with the final design runner: the same 225 rows, best 240.03 N, 159 s)
+the optimiser gave the same six optima to all digits (the runs are deterministic), median 49 s per seed (LU 1.03
+ms then: the load of the shared machine moves both). ``--n-initial 16`` instead of 12 met the target for 3 of 6.
 """
 
 from __future__ import annotations
