@@ -753,7 +753,8 @@ def efficiency_map_command(gearbox_file: GearboxFile = None, lubrication: Lubric
 
 
 # ------------------------------------------------------- the design level: the gear system (docs/design.md)
-design_app = typer.Typer(help="Design of the gear system over a design file (TOML, docs/design.md): sample, fit.",
+design_app = typer.Typer(help="Design of the gear system over a design file (TOML, docs/design.md): sample, fit, "
+                                  "optimize.",
                          no_args_is_help=True)
 app.add_typer(design_app, name="design")
 DesignFile = Annotated[Path, typer.Argument(help="Design file (TOML, docs/design.md).", show_default=False)]
@@ -838,6 +839,39 @@ def design_fit_command(design: DesignFile,
                         families=tuple(families or DEFAULT_DESIGN_FAMILIES), outputs=fit_outputs, registry=registry,
                         n_base=n_base)
     emit(report, as_json, text.design_fit_text)
+
+
+# ---------------------------------------------------- the design level: optimiser on the system surrogates
+OptBudget = Annotated[int, _opt("--budget", "Most true design points (each: one dynamic run per scenario), the "
+                                            "baseline, the initial design and the verification included.")]
+OptInitial = Annotated[int, _opt("--n-initial", "Points of the initial design (Latin hypercube; the baseline and "
+                                                "--data rows count towards it).")]
+OptBatch = Annotated[int, _opt("--batch", "Design points per iteration (run together on --workers).")]
+
+
+@command("optimize", design_app)
+def design_optimize_command(design: DesignFile,
+                            out: Annotated[Path, Out("Folder: optimize.md/.html/.json, history, runs, plots.")]
+                            = Path("out/design-optimize"),
+                            budget: OptBudget = 45, n_initial: OptInitial = 12, batch: OptBatch = 3,
+                            seed: DesignSeed = 0,
+                            data: Annotated[Path | None, _opt("--data", "Design dataset of this design (`design "
+                                                                        "sample`) whose rows start the search.")]
+                            = None,
+                            workers: Workers = 1, scheduler: Scheduler = None, allow_foreign: AllowForeign = False,
+                            as_json: Json = False) -> None:
+    """Minimise a design file's objective under its constraints on GP surrogates; the optimum verified by a true run."""
+    from studies.design_optimize import optimize_design
+
+    v.input_file("DESIGN", design), v.seed("--seed", seed), v.workers("--workers", workers)
+    v.scheduler("--scheduler", scheduler), v.points("--budget", budget, lo=3), v.points("--n-initial", n_initial)
+    v.points("--batch", batch, lo=1)
+    if data is not None:
+        v.input_file("--data", data)
+    report = optimize_design(design, outputs().folder("--out", out), budget=budget, n_initial=n_initial,
+                             batch_size=batch, seed=seed, data=data, workers=workers, scheduler=scheduler,
+                             allow_foreign=allow_foreign)
+    emit(report, as_json, text.design_optimize_text)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -26,7 +26,7 @@ from doe.files import read_parquet
 from studies.response import plot_response
 
 __all__ = ["MAX_EMBED_BYTES", "heading_slug", "markdown_to_html", "write_html_report", "response_section",
-           "RESPONSE_FOLDER"]
+           "RESPONSE_FOLDER", "design_optimization_section"]
 
 #: the job folder's sub-folder that ``tribodyn response --out JOB/response`` writes and :func:`response_section` shows
 RESPONSE_FOLDER = "response"
@@ -249,3 +249,16 @@ def write_html_report(md_path, out_path=None) -> Path:
     tmp.write_text(markdown_to_html(md_path))
     tmp.replace(out)
     return out
+
+
+def design_optimization_section(folder) -> str:
+    """One self-contained HTML ``<section>`` of a design optimisation (``design optimize``'s ``optimize.md`` in
+    ``folder``): baseline against the verified optimum, the history plot and table, the response surface, the
+    images embedded; for a report page that gathers several studies."""
+    path = Path(folder) / "optimize.md"
+    if not path.is_file():
+        raise ValueError(f"folder must hold a design optimisation's optimize.md, {str(path)!r} does not exist")
+    renderer = _Renderer(path.parent)
+    renderer.sections[path.resolve()] = "design-optimization"
+    body = renderer.render(path.read_text(), path.parent, "design-optimization-")
+    return f'<section class="design-optimization" id="design-optimization">{body}</section>'
