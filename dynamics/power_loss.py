@@ -45,7 +45,8 @@ from dynamics.simulate import kernel_input
 from dynamics.system import build_system
 
 __all__ = ["ohlendorf_loss_factor", "contact_ratios", "mesh_loss_factor", "idealised_loss_factor",
-           "quasi_static_losses", "FRICTION_LAWS"]
+           "quasi_static_losses", "quasi_static_pair_states",
+           "FRICTION_LAWS"]
 
 #: friction of :func:`quasi_static_losses`: the run's law (smooth sign tanh(u_s / u_ref)) or mu0 sign(u_s)
 FRICTION_LAWS = ("law", "sign")
@@ -131,6 +132,50 @@ def _phase_states(model, laws, torque_nm: float, omega_c: float, f_mesh: float, 
     return A, b
 
 
+def quasi_static_pair_states(gearbox, speed_rpm: float, torque_nm: float, *, n_phase: int = 2000,
+                             friction: str = "law", friction_loads: bool = True, iterations: int = 10,
+                             phases=None) -> tuple:
+    """The tooth pairs of the dry set solved quasi-statically at ``n_phase`` phases of a mesh cycle.
+
+    The quasi-static load sharing of :func:`quasi_static_losses` (its parameters; the set solved with each mesh's
+    instantaneous stiffness, the friction moments fed back with ``friction_loads``). ``phases`` (in [0, 1) of a
+    mesh period) replace the ``n_phase`` midpoints where given.
+
+    Returns
+    -------
+    tuple
+        ``(system, arrays, times, ps)``: the built dry system, its kernel input, the phases' times [s] (midpoints
+        of ``n_phase`` equal parts of a mesh period) and the :class:`dynamics.pair_states.PairStates` there.
+    """
+    if friction not in FRICTION_LAWS:
+        raise ValueError(f"friction must be one of {', '.join(FRICTION_LAWS)}, {friction!r} was given")
+    if gearbox.mesh.tip_relief_amount > 0 and gearbox.mesh.tip_relief_length > 0:
+        raise ValueError("quasi_static_losses needs a gearbox without tip relief (mesh.tip_relief_amount = "
+                         f"{gearbox.mesh.tip_relief_amount!r}): its static solve keeps every pair closed")
+    system = build_system(gearbox, speed_rpm, torque_nm)
+    geo, model, laws = system.geometry, system.model, system.mesh_laws()
+    omega_c, f_mesh = geo.carrier_speeds(speed_rpm)["carrier"], geo.mesh_frequency(speed_rpm)
+    arrays, _ = kernel_input(system, torque_nm, omega_c, f_mesh, 0.01)
+    mu0 = float(gearbox.mesh.dry_friction_coefficient)
+    if friction == "sign":
+        arrays = arrays._replace(mutab=mu0 * np.sign(arrays.mutab))
+    times = (np.arange(int(n_phase)) + 0.5) / (int(n_phase) * f_mesh) if phases is None else (
+        np.asarray(phases, dtype=float) / f_mesh)
+    A, b = _phase_states(model, laws, torque_nm, omega_c, f_mesh, times)
+    nd, phi, carrier = model.n_dof, model.rigid_body_mode(), model.dof("carrier", "u")
+    zero = np.zeros((times.size, nd))
+    Q = np.linalg.solve(A, b[..., None])[..., 0][:, :nd]
+    for _ in range(int(iterations) if friction_loads else 0):
+        ps = pair_states(arrays, times, Q, zero)
+        x = np.nan_to_num(ps.x)
+        f_fric = np.einsum("bmj,md->bd", ps.friction, arrays.GF0) + np.einsum("bmj,md->bd", ps.friction * x,
+                                                                              arrays.GF1)
+        # the load on the carrier takes the friction's moment on the mechanism (as the run's speed control does)
+        f_fric[:, carrier] -= (f_fric @ phi) / phi[carrier]
+        Q = np.linalg.solve(A, (b + np.pad(f_fric, ((0, 0), (0, 1))))[..., None])[..., 0][:, :nd]
+    return system, arrays, times, pair_states(arrays, times, Q, zero)
+
+
 def quasi_static_losses(gearbox, speed_rpm: float, torque_nm: float, *, n_phase: int = 2000, friction: str = "law",
                         friction_loads: bool = True, iterations: int = 10) -> dict:
     """Mean friction loss of every mesh with the quasi-static load sharing of the runner's own model [W].
@@ -158,32 +203,10 @@ def quasi_static_losses(gearbox, speed_rpm: float, torque_nm: float, *, n_phase:
         mean mesh force times the base-circle speed in the carrier frame [W], ``loss_factor`` (nm,):
         loss / (mu0 mesh power) [-], comparable with :func:`mesh_loss_factor`; ``friction_coefficient`` mu0.
     """
-    if friction not in FRICTION_LAWS:
-        raise ValueError(f"friction must be one of {', '.join(FRICTION_LAWS)}, {friction!r} was given")
-    if gearbox.mesh.tip_relief_amount > 0 and gearbox.mesh.tip_relief_length > 0:
-        raise ValueError("quasi_static_losses needs a gearbox without tip relief (mesh.tip_relief_amount = "
-                         f"{gearbox.mesh.tip_relief_amount!r}): its static solve keeps every pair closed")
-    system = build_system(gearbox, speed_rpm, torque_nm)
-    geo, model, laws = system.geometry, system.model, system.mesh_laws()
-    omega_c, f_mesh = geo.carrier_speeds(speed_rpm)["carrier"], geo.mesh_frequency(speed_rpm)
-    arrays, _ = kernel_input(system, torque_nm, omega_c, f_mesh, 0.01)
+    system, _, _, ps = quasi_static_pair_states(gearbox, speed_rpm, torque_nm, n_phase=n_phase, friction=friction,
+                                                friction_loads=friction_loads, iterations=iterations)
+    geo, model = system.geometry, system.model
     mu0 = float(gearbox.mesh.dry_friction_coefficient)
-    if friction == "sign":
-        arrays = arrays._replace(mutab=mu0 * np.sign(arrays.mutab))
-    times = (np.arange(int(n_phase)) + 0.5) / (int(n_phase) * f_mesh)
-    A, b = _phase_states(model, laws, torque_nm, omega_c, f_mesh, times)
-    nd, phi, carrier = model.n_dof, model.rigid_body_mode(), model.dof("carrier", "u")
-    zero = np.zeros((times.size, nd))
-    Q = np.linalg.solve(A, b[..., None])[..., 0][:, :nd]
-    for _ in range(int(iterations) if friction_loads else 0):
-        ps = pair_states(arrays, times, Q, zero)
-        x = np.nan_to_num(ps.x)
-        f_fric = np.einsum("bmj,md->bd", ps.friction, arrays.GF0) + np.einsum("bmj,md->bd", ps.friction * x,
-                                                                              arrays.GF1)
-        # the load on the carrier takes the friction's moment on the mechanism (as the run's speed control does)
-        f_fric[:, carrier] -= (f_fric @ phi) / phi[carrier]
-        Q = np.linalg.solve(A, (b + np.pad(f_fric, ((0, 0), (0, 1))))[..., None])[..., 0][:, :nd]
-    ps = pair_states(arrays, times, Q, zero)
     loss, force, speed = [], [], []
     speeds = geo.carrier_speeds(speed_rpm)
     for m, line in enumerate(model.meshes):
