@@ -20,6 +20,8 @@ from dynamics.lubricated_loss import (
 )
 from dynamics.lubrication import TabulatedLubrication
 from dynamics.oracle_predictors import OraclePredictor
+from dynamics.simulate import simulate
+from tests.dynamics.test_responses import ConstantTraction
 
 SPEED, TORQUE, NODES = 500.0, 100.0, 3
 MESHES = ("sun-planet/1", "planet-planet/1", "planet-ring/1")
@@ -104,3 +106,17 @@ def test_the_runners_lubricated_loss_against_the_quasi_static_reference(case):
         assert 0 < 1 - ref["loss_law_w"][k] / ref["loss_w"][k] < 0.03, name
         # the film and the friction moments move the mean mesh force a little (measured -0.4 to -1.4 %)
         assert run["mesh_force_n"][m] == pytest.approx(ref["mesh_force_n"][k], rel=0.02), name
+
+
+def test_the_one_period_run_is_the_runners_loss():
+    # runner_cycle (one mesh period, every step) against simulate's responses (4 periods, 1200 samples per mesh
+    # period) with the same tables; a cheap stand-in film model (constant traction coefficient 0.1) suffices here.
+    # Measured: within 7e-4 on all 12 meshes
+    gearbox = load_gearbox()
+    phases, weights = contact_phase_rule(gearbox, SPEED, TORQUE, 2)
+    lubrication = TabulatedLubrication(ConstantTraction(), n_x=9, n_w=13, out_of_box="clip")
+    run = runner_cycle(gearbox, SPEED, TORQUE, lubrication, phases, weights)
+    result = simulate(gearbox, SPEED, TORQUE, duration=4 * run["mesh_period_s"], lubrication=lubrication,
+                      samples_per_mesh=1200)
+    losses = [result.responses[f"{name}.power_loss_w"] for name in run["mesh_names"]]
+    np.testing.assert_allclose(run["loss_w"] + run["vibration_w"], losses, rtol=2e-3)
