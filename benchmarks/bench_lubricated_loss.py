@@ -18,7 +18,7 @@ Default: the default gearbox at 500 rpm / 100 N m, the sets' first meshes, the t
 the solver's default grid (the settings of the DOE's designs, :data:`doe.oracle.DEFAULT_SETTINGS`). Prints a Markdown
 table and the oracle solves, wall times and one 242 x 242 ``scipy.linalg.lu_factor`` as the machine's reference.
 Usage: ``.venv/bin/python benchmarks/bench_lubricated_loss.py [--isothermal] [--grid coarse] [--n-x 17] [--n-w 13]
-[--nodes 3] [--all-sets]``.
+[--nodes 3] [--all-sets] [--no-film]``.
 """
 
 from __future__ import annotations
@@ -53,6 +53,8 @@ def main() -> None:
     ap.add_argument("--n-w", type=int, default=13)
     ap.add_argument("--nodes", type=int, default=3)
     ap.add_argument("--all-sets", action="store_true")
+    ap.add_argument("--no-film", action="store_true", help="tables without the film's thickness and compliance "
+                    "(the friction alone): the load sharing is then the friction moments' and the dynamics'")
     args = ap.parse_args()
     lu = [_machine_reference() for _ in range(3)]
     gb = load_gearbox(args.gearbox)
@@ -60,7 +62,8 @@ def main() -> None:
                                          **({} if args.grid is None else {"grid": args.grid}))
     t0 = time.perf_counter()
     phases, weights = contact_phase_rule(gb, args.speed, args.torque, args.nodes)
-    lub = TabulatedLubrication(oracle, n_x=args.n_x, n_w=args.n_w, out_of_box="clip")
+    lub = TabulatedLubrication(oracle, n_x=args.n_x, n_w=args.n_w, out_of_box="clip", film=not args.no_film,
+                               film_stiffness=not args.no_film)
     run = runner_cycle(gb, args.speed, args.torque, lub, phases, weights)
     t_run, n_table = time.perf_counter() - t0, oracle.n_solves
     meshes = [n for n in run["mesh_names"] if args.all_sets or n.endswith("/1")]
@@ -70,7 +73,7 @@ def main() -> None:
     print(f"{'thermal' if not args.isothermal else 'isothermal'} oracle, grid {args.grid or 'default'}; table "
           f"{args.n_x} x {args.n_w}; {phases.size} phases ({args.nodes} Gauss nodes per segment); {args.speed:g} rpm, "
           f"{args.torque:g} N m; runner step {run['time_step_s']:.3g} s, {run['steps']} steps per mesh period, "
-          f"largest phase offset {run['phase_offset']:.2g}")
+          f"largest phase offset {run['phase_offset']:.2g}{'; no film in the tables' if args.no_film else ''}")
     print("\n| mesh | reference [W] | ref. with smooth sign [W] | runner + vibration [W] | load sharing | smooth sign "
           "| table | quadrature | vibration | total |\n|---|---|---|---|---|---|---|---|---|---|")
     for k, name in enumerate(meshes):
