@@ -125,6 +125,8 @@ def lubricated_path_losses(gearbox, speed_rpm: float, torque_nm: float, predicto
         sign) [W], ``mesh_force_n`` mean mesh force [N], ``n_points`` pairs
         evaluated per mesh, ``phases`` and ``weights`` of the rule.
     """
+    if not (sliding_reference > 0):
+        raise ValueError(f"sliding_reference must be a positive speed [m/s], {sliding_reference!r} was given")
     phases, weights = contact_phase_rule(gearbox, speed_rpm, torque_nm, nodes)
     system, _, _, ps = quasi_static_pair_states(gearbox, speed_rpm, torque_nm, phases=phases, friction_loads=False)
     lines = system.model.meshes
@@ -164,6 +166,10 @@ def runner_cycle(gearbox, speed_rpm: float, torque_nm: float, lubrication, phase
         step from its phase [mesh periods]; ``mesh_force_n`` (nm,) mean [N]; ``geometry``, ``pairs``, ``steps``,
         ``time_step_s``.
     """
+    phases, weights = np.asarray(phases, dtype=float), np.asarray(weights, dtype=float)
+    if phases.ndim != 1 or phases.shape != weights.shape or not np.all((phases >= 0) & (phases < 1)):
+        raise ValueError(f"phases (in [0, 1) of a mesh period) and weights must be 1-d of one length, shapes "
+                         f"{phases.shape} and {weights.shape} were given")
     system = build_system(gearbox, speed_rpm, torque_nm, lubrication=lubrication)
     geo, model = system.geometry, system.model
     omega_c, f_mesh = geo.carrier_speeds(speed_rpm)["carrier"], geo.mesh_frequency(speed_rpm)
@@ -178,13 +184,13 @@ def runner_cycle(gearbox, speed_rpm: float, torque_nm: float, lubrication, phase
                  axis=1)
     nominal = (ps.friction * u).sum(axis=2)
     # the steps nearest to the reference's phases of the mesh cycle (the same pairs in contact)
-    target = np.asarray(phases, dtype=float)
+    target = phases
     offset = (f_mesh * t[:, None] - target[None, :] + 0.5) % 1.0 - 0.5
     pick = np.argmin(np.abs(offset), axis=0)
     vibration = (ps.friction * ps.vibration_sliding).sum(axis=2)
     return {"mesh_names": tuple(f"{line.pair}/{line.set_index + 1}" for line in model.meshes),
             "loss_w": nominal.mean(axis=0), "vibration_w": vibration.mean(axis=0),
-            "loss_sampled_w": np.asarray(weights) @ nominal[pick], "x": ps.x[pick], "force": ps.force[pick],
+            "loss_sampled_w": weights @ nominal[pick], "x": ps.x[pick], "force": ps.force[pick],
             "friction": ps.friction[pick], "mesh_force_n": ps.force.sum(axis=2).mean(axis=0), "geometry": geo,
             "pairs": pairs, "steps": steps, "time_step_s": dt,
             "phase_offset": float(np.abs(offset[pick, np.arange(pick.size)]).max()), "mesh_period_s": 1.0 / f_mesh}

@@ -56,6 +56,10 @@ def test_phase_rule_and_bad_input():
         contact_phase_rule(gearbox, SPEED, TORQUE, 0)
     with pytest.raises(ValueError, match="unknown mesh"):
         lubricated_path_losses(gearbox, SPEED, TORQUE, OraclePredictor(), meshes=["sun-ring/1"])
+    with pytest.raises(ValueError, match="sliding_reference"):
+        lubricated_path_losses(gearbox, SPEED, TORQUE, OraclePredictor(), sliding_reference=0.0)
+    with pytest.raises(ValueError, match="phases"):
+        runner_cycle(gearbox, SPEED, TORQUE, None, phases, weights[:-1])
     with pytest.raises(ValueError, match="w be positive"):
         oracle_pair_power(OraclePredictor(), None, "sun-planet", SPEED, np.zeros(2), np.array([1.0, -1.0]), 0.01)
 
