@@ -26,10 +26,12 @@ from doe.files import read_parquet
 from studies.response import plot_response
 
 __all__ = ["MAX_EMBED_BYTES", "heading_slug", "markdown_to_html", "write_html_report", "response_section",
-           "RESPONSE_FOLDER", "design_optimization_section"]
+           "RESPONSE_FOLDER", "DESIGN_FOLDER", "design_optimization_section"]
 
 #: the job folder's sub-folder that ``tribodyn response --out JOB/response`` writes and :func:`response_section` shows
 RESPONSE_FOLDER = "response"
+#: the job folder's sub-folder that ``tribodyn design optimize DESIGN --out JOB/design`` writes and the page shows
+DESIGN_FOLDER = "design"
 
 MAX_EMBED_BYTES = 2_000_000  #: largest non-image file embedded as a data URI [bytes]
 _IMAGES = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".svg": "image/svg+xml",
@@ -197,6 +199,8 @@ def markdown_to_html(path, title: str | None = None) -> str:
     section = response_section(path.parent)
     if section:
         body.append(section)
+    if (path.parent / DESIGN_FOLDER / "optimize.md").is_file():
+        body.append(design_optimization_section(path.parent / DESIGN_FOLDER))
     first = re.search(r"^#\s+(.*)$", path.read_text(), flags=re.MULTILINE)
     name = html.escape(title or (first.group(1) if first else path.stem))
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{name}</title>'

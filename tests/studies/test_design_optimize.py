@@ -192,3 +192,15 @@ def test_the_html_section_embeds_the_plots_and_refuses_a_folder_without_a_report
     assert "verified optimum" in section
     with pytest.raises(ValueError, match="optimize.md"):
         design_optimization_section(tmp_path / "nothing")
+
+
+def test_the_report_page_shows_an_optimisation_written_into_the_job_folder(tmp_path, stand_in):
+    from studies.html_report import DESIGN_FOLDER, markdown_to_html
+
+    (tmp_path / "report.md").write_text("# Job\n\nText.\n")
+    assert "design-optimization" not in markdown_to_html(tmp_path / "report.md")
+    space = _space()
+    stand_in(space)
+    optimize_design(space, tmp_path / DESIGN_FOLDER, budget=8, n_initial=5, batch_size=2, seed=0)
+    page = markdown_to_html(tmp_path / "report.md")
+    assert page.count('id="design-optimization"') == 1 and "verified optimum" in page
