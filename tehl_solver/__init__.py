@@ -5,6 +5,9 @@ Public API (docs/CONTRACTS.md): :class:`Contact`, :func:`load_lubricant`, :func:
 warm-started point to point).
 """
 
+from . import numba_cache  # noqa: F401  (first: a writable cache for numba before any kernel is defined)
+
+# isort: split
 from .batch import solve_many
 from .contact import Contact
 from .errors import ConvergenceError
