@@ -7,7 +7,7 @@ Every id a writer was told is registered must be in the file at the end (an exac
 
 from __future__ import annotations
 
-import multiprocessing
+import json
 import os
 import signal
 import subprocess
@@ -16,7 +16,6 @@ import textwrap
 import time
 import warnings
 from pathlib import Path
-from queue import Empty
 
 import numpy as np
 import pandas as pd
@@ -55,29 +54,48 @@ def _writer(registry: str, worker: int, barrier, queue) -> None:
     ids = []
     for r in range(N_ROUNDS):
         model = _tiny_model(1000 * worker + r)  # fitted before the barrier: the writes collide
-        barrier.wait(timeout=600)  # generous: on a loaded machine the spawned writers start slowly
+        barrier.wait(timeout=600)  # generous: on a loaded machine the writers start slowly
         ids.append(save_model(registry, model, pair="sun-planet"))
     queue.put((worker, ids))
 
 
-def test_concurrent_writers_lose_no_registration(tmp_path):
-    registry = tmp_path / "registry.parquet"
-    ctx = multiprocessing.get_context("spawn")  # forking the multi-threaded test process (torch, numba) may deadlock
+_WRITERS = textwrap.dedent("""
+    import json, multiprocessing, sys, time
+    from queue import Empty
+    from tests.surrogates.test_registry_reliability import N_WRITERS, _writer
+    ctx = multiprocessing.get_context("fork")  # this fresh process imported the registry once, threads at 1
     barrier, queue = ctx.Barrier(N_WRITERS), ctx.Queue()
-    procs = [ctx.Process(target=_writer, args=(str(registry), w, barrier, queue)) for w in range(N_WRITERS)]
+    procs = [ctx.Process(target=_writer, args=(sys.argv[1], w, barrier, queue)) for w in range(N_WRITERS)]
     for p in procs:
         p.start()
     reported, deadline = {}, time.monotonic() + 900
-    while len(reported) < N_WRITERS:
+    while len(reported) < N_WRITERS and time.monotonic() < deadline:
         try:
             worker, ids = queue.get(timeout=1.0)
             reported[worker] = ids
         except Empty:
-            assert all(p.exitcode in (None, 0) for p in procs), [p.exitcode for p in procs]
-            assert time.monotonic() < deadline, "the writers did not finish"
+            if any(p.exitcode not in (None, 0) for p in procs):
+                break
     for p in procs:
         p.join(30)
-        assert p.exitcode == 0
+    print(json.dumps({"exitcodes": [p.exitcode for p in procs], "reported": reported}))
+""")
+
+
+def test_concurrent_writers_lose_no_registration(tmp_path):
+    """The writers are forked from one fresh process (one import of the registry, not one per writer: a spawned
+    writer re-imported torch and scikit-learn, most of this test's time); forking this multi-threaded test
+    process itself may deadlock."""
+    registry = tmp_path / "registry.parquet"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _WRITERS, str(registry)], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=1200)
+    assert out.returncode == 0, out.stderr[-3000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["exitcodes"] == [0] * N_WRITERS, (result["exitcodes"], out.stderr[-3000:])
+    reported = {int(w): ids for w, ids in result["reported"].items()}
+    assert sorted(reported) == list(range(N_WRITERS)), "the writers did not finish"
     told = {i for ids in reported.values() for i in ids}
     assert len(told) == N_WRITERS * N_ROUNDS  # distinct models
     stored = list_models(registry)
