@@ -211,8 +211,9 @@ class HugeRate:
 
 def test_a_very_stiff_squeeze_damper_shortens_the_step_instead_of_diverging(default_gearbox):
     base = TabulatedLubrication(FlatFilm(), out_of_box="clip")
-    plain = simulate(default_gearbox, 3000.0, 100.0, duration=0.002, transient=0.001, lubrication=base)
-    stiff = simulate(default_gearbox, 3000.0, 100.0, duration=0.002, transient=0.001,
+    # 0.7 ms at the limited step are 75 000 steps: at the default step such a damper diverges within a few
+    plain = simulate(default_gearbox, 3000.0, 100.0, duration=0.0005, transient=0.0002, lubrication=base)
+    stiff = simulate(default_gearbox, 3000.0, 100.0, duration=0.0005, transient=0.0002,
                      lubrication=base.variant(damping=HugeRate(), squeeze=True, squeeze_mode="replace"))
     assert stiff.settings["squeeze_step_limit_s"] < plain.time_step
     assert stiff.time_step == stiff.settings["squeeze_step_limit_s"]

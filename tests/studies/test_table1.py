@@ -62,7 +62,7 @@ def test_builds_the_report_and_reuses_its_datasets(tmp_path):
     assert set(model.identity_["box"]) == {"R", "srr", "u_e", "w"}
     # a second run reuses every dataset: no oracle call
     again = build_table1(out, n_train=40, n_test=20, workers=1, families=("rsm",), oracle=fake_oracle,
-                         paper_setting=False)
+                         curves=False, paper_setting=False)  # the curves above are those of the first run
     assert CALLS["n"] - calls == 3 * (40 + 20)
     assert json.loads((out / "table1.json").read_text())["datasets"]["sun-planet/train"]["reused"] is True
     assert set(again.table["family"]) == {"rsm"}
@@ -77,8 +77,9 @@ def test_a_too_small_budget_is_refused_before_any_sampling(tmp_path):
 
 def test_a_small_budget_skips_the_families_it_cannot_fit_with_a_note(tmp_path):
     # 30 points: the seed's 23-term polynomial fits, the 35-term cubic does not
+    # (no learning curves: the first test's run has a family that cannot be fitted on the curve's first size)
     res = build_table1(tmp_path, n_train=30, n_test=12, workers=1, families=("rsm", "rsm:cubic+log", "gp"),
-                       params=FAST, oracle=fake_oracle, paper_setting=False)
+                       params=FAST, oracle=fake_oracle, curves=False, paper_setting=False)
     assert set(res.table["family"]) == {"rsm", "gp"}
     md = (tmp_path / "table1.md").read_text()
     assert "Note: rsm:cubic+log skipped: it needs at least 35 training points, 30 were given." in md
