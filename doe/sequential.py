@@ -23,6 +23,8 @@ References
 from __future__ import annotations
 
 import contextlib
+import functools
+import glob
 import json
 import math
 import os
@@ -32,11 +34,12 @@ import numpy as np
 from scipy.spatial.distance import cdist
 from scipy.stats import qmc
 
+from doe.checkpoint import journal_points
 from doe.lhs import check_int
 from doe.runner import run_design
 
 __all__ = ["JOURNAL_FORMAT", "candidate_pool", "select_batch", "snap_to_pool", "RoundJournal", "round_checkpoint",
-           "run_round"]
+           "run_round", "keeping_finished_points"]
 
 JOURNAL_FORMAT = "tribodyn-adaptive-rounds-v1"
 
@@ -167,8 +170,13 @@ class RoundJournal:
 
     def _write(self) -> None:
         tmp = self.path.with_name(self.path.name + ".tmp")
-        tmp.write_text(json.dumps({"format": JOURNAL_FORMAT, "key": self.key, "rounds": self.rounds}))
-        os.replace(tmp, self.path)
+        try:
+            tmp.write_text(json.dumps({"format": JOURNAL_FORMAT, "key": self.key, "rounds": self.rounds}))
+            os.replace(tmp, self.path)
+        except BaseException:  # a full disk: no torn temporary file is left
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+            raise
 
     def plan(self, points: np.ndarray, first_index: int, **info) -> dict:
         """Record the next round's points before they run; returns the entry."""
@@ -190,6 +198,33 @@ class RoundJournal:
                 round_checkpoint(out, entry["round"]).unlink()
         with contextlib.suppress(FileNotFoundError):
             self.path.unlink()
+
+
+def keeping_finished_points(run):
+    """Decorate a sequential design ``run(pair, out, ...)``: a file system error (a full disk) that stops it is
+    treated as :func:`doe.sample.sample_dataset` treats it. Without a finished point the run's journal and its
+    rounds' checkpoints are removed (the folder is as it was); with some, the error's note (``add_note``; the
+    command line appends it to its one line) says how many are kept and to resume."""
+
+    @functools.wraps(run)
+    def wrapper(pair, out, *args, **kwargs):
+        try:
+            return run(pair, out, *args, **kwargs)
+        except OSError as exc:
+            out = Path(out)
+            journal = out.with_name(out.name + ".adaptive.json")
+            rounds = sorted(out.parent.glob(glob.escape(out.name) + ".round*.checkpoint.jsonl"))
+            n = sum(journal_points(path) for path in rounds)
+            if n:
+                exc.add_note(f"the {n} finished points are kept in {journal} and its rounds' checkpoints: run "
+                             "again with --resume once it is fixed")
+            else:
+                for path in [*rounds, journal]:
+                    with contextlib.suppress(OSError):  # never hides the error that stopped the run
+                        path.unlink()
+            raise
+
+    return wrapper
 
 
 def run_round(entry: dict, out, oracle, solver: dict, *, workers=None, scheduler=None, progress=False):

@@ -48,7 +48,7 @@ from doe.checkpoint import run_key
 from doe.dataset import Dataset, check_writable, load_dataset, write_dataset
 from doe.lhs import check_int, latin_hypercube, space_filling
 from doe.oracle import materials_record, solver_settings, tehl_oracle
-from doe.sequential import RoundJournal, candidate_pool, run_round, select_batch, snap_to_pool
+from doe.sequential import RoundJournal, candidate_pool, keeping_finished_points, run_round, select_batch, snap_to_pool
 from doe.space import DesignSpace, as_gearbox, design_space
 from tehl_solver.variables import INPUTS, OUTPUTS
 
@@ -247,6 +247,7 @@ def _choose(gp, frame, X, Y, pool, used, space, settings):
     return space.from_unit(pool[free[pick]]), free[pick], crit
 
 
+@keeping_finished_points  # a full disk: as a plain sample
 def adaptive_sample(pair: str, out, *, settings: AdaptiveSettings | None = None, seed: int = 0, gearbox=None,
                     workers: int | None = None, scheduler: str | None = None, resume: bool = False,
                     progress: bool = False, margin=None, scales=None, solver: dict | None = None, oracle=None,

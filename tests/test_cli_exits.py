@@ -215,7 +215,9 @@ _FULL = textwrap.dedent("""
     import json, os, sys
     import doe.sample
     from tests.doe.oracles import film_oracle
+    import surrogates.adaptive
     doe.sample.tehl_oracle = film_oracle            # the machinery is under test, not the TEHL solve
+    surrogates.adaptive.tehl_oracle = film_oracle
     from cli import app
     free, args = int(sys.argv[1]), sys.argv[2:]
     os.mkdir("work")
@@ -280,3 +282,20 @@ def test_a_full_disk_during_sample_keeps_the_finished_points_and_says_so(tmp_pat
                                 "--out", "d.parquet", "--no-progress"], 4096, tmp_path)
     assert "ENOSPC" in line and "finished points are kept in d.parquet.checkpoint.jsonl" in line, line
     assert "--resume" in line and left == ["d.parquet.checkpoint.jsonl"]
+
+
+ADAPTIVE = ["sample", "--pair", "planet-ring", "--adaptive", "--n0", "20", "--batch", "10", "--budget", "40", "--seed",
+            "1", "--workers", "1", "--out", "d.parquet", "--no-progress"]
+
+
+def test_a_full_disk_before_the_first_point_of_an_adaptive_sample(tmp_path):
+    line, left = _on_full_disk(ADAPTIVE, 0, tmp_path)
+    assert "ENOSPC" in line and left == [], line  # nor the journal of rounds: nothing is kept
+
+
+def test_a_full_disk_during_an_adaptive_sample_keeps_the_finished_points_and_says_so(tmp_path):
+    """As a plain sample: the rounds' journal and checkpoints are kept when they hold points, and named."""
+    line, left = _on_full_disk(ADAPTIVE, 3 * 4096, tmp_path)
+    assert "ENOSPC" in line and "finished points are kept in d.parquet.adaptive.json" in line, line
+    assert "--resume" in line and "d.parquet.adaptive.json" in left, left
+    assert all(name == "d.parquet.adaptive.json" or name.startswith("d.parquet.round") for name in left), left
