@@ -60,6 +60,10 @@ __all__ = ["Constraint", "OptimizationResult", "constrained_minimize", "expected
 _STD_FLOOR = 1e-12
 DUPLICATE_DISTANCE = 1e-6
 """Distance in the unit cube below which a proposed point counts as an already evaluated one [-]."""
+BASIN_DISTANCE = 0.1
+"""Smallest distance in the unit cube between the seeds of two basins of the local phase's multi-start [-]."""
+BASIN_RADIUS = 0.1
+"""Half-width in the unit cube of the box in which a secondary basin's posterior-mean minimum is sought [-]."""
 
 
 @dataclass(frozen=True)
@@ -481,6 +485,10 @@ def _propose(search: _Search, models: _Models, q: int, rng, it: int, opts: _Opti
             info.append(_row("exploit", it, opts.true_prediction(models, u), math.nan, search.radius))
         else:
             converged = True
+    if local and centre is not None and q > 1:
+        for u, pred in _basin_minima(search, models, feas, Fm, centre, q - 1, rng, opts, picks):
+            picks.append(u)
+            info.append(_row("basin", it, pred, math.nan, BASIN_RADIUS))
     anchors = search.U[np.argsort(np.where(feas, Fm, np.inf))[:3]]
     box = (np.clip(centre - search.radius, 0, 1), np.clip(centre + search.radius, 0, 1)) \
         if local and centre is not None else None
@@ -499,6 +507,39 @@ def _propose(search: _Search, models: _Models, q: int, rng, it: int, opts: _Opti
             picks.append(u)
             info.append(_row("explore", it, opts.true_prediction(models, u), a, search.radius))
     return picks, info, top, converged
+
+
+def _basin_minima(search: _Search, models: _Models, feas, Fm, centre, k: int, rng, opts: _Options, picks
+                  ) -> list[tuple[np.ndarray, tuple[float, float]]]:
+    """Exploitation points of up to k other basins than the best one (the local phase's multi-start).
+
+    The basins' seeds are the best feasible evaluations that lie at least :data:`BASIN_DISTANCE` from the best
+    evaluation and from each other (at most 2 k of them); from each, the constrained minimum of the posterior
+    mean in the box of half-width :data:`BASIN_RADIUS` about it (:func:`_mean_minimum`). The minima that are new
+    points, at least ``BASIN_DISTANCE / 2`` from the best evaluation, from the batch and from each other, are
+    ranked by their predicted objective and the best k returned with their predictions. A surface with several
+    narrow valleys of nearly equal depth (e.g. the kinks of a worst case over two operating points) keeps the
+    second- and third-best valleys refined to the end of the budget instead of only the first one found.
+    """
+    order = np.flatnonzero(feas)[np.argsort(Fm[feas])]
+    seeds = [centre]
+    for i in order:
+        if len(seeds) > 2 * k:
+            break
+        if min(np.linalg.norm(search.U[i] - c) for c in seeds) >= BASIN_DISTANCE:
+            seeds.append(search.U[i])
+    found = []
+    for c in seeds[1:]:
+        u = _mean_minimum(models, c, BASIN_RADIUS, rng, max(opts.n_candidates // 4, 100))
+        found.append((float(models.mean(u[None, :])[0]), u))
+    out, taken = [], [centre, *picks]
+    for _, u in sorted(found, key=lambda t: t[0]):
+        if len(out) >= k:
+            break
+        if min(np.linalg.norm(u - c) for c in taken) >= BASIN_DISTANCE / 2 and search.is_new(u):
+            out.append((u, opts.true_prediction(models, u)))
+            taken.append(u)
+    return out
 
 
 def _space_filling(search: _Search, rng, n_candidates: int) -> np.ndarray:

@@ -195,3 +195,23 @@ def test_the_log_objective_finds_branin_and_refuses_a_non_positive_value():
                              max_evaluations=8)
     with pytest.raises(ValueError, match="combine must be one of"):
         constrained_minimize(branin, [[-5.0, 0.0], [10.0, 15.0]], n_parts=2, combine="median")
+
+
+def test_the_local_phase_refines_the_other_basins_of_branin():
+    # Branin has three minima of equal depth (Dixon & Szego 1978): in the local phase the points after the first
+    # of each batch are exploitation points of the other basins (rows "basin"), each near a known minimum that
+    # is not the one of the best evaluation: inside the other valleys (f below 1.5, where Branin spans 0.4 to 308
+    # over the box), within 10 % of the box's width of their minima (measured: 0.7-1.3 after 2-3 steps)
+    res = constrained_minimize(branin, [[-5.0, 0.0], [10.0, 15.0]], log_objective=True, batch_size=3,
+                               max_evaluations=30, local_share=0.4, seed=1)
+    h = res.history
+    basin = h[h["kind"] == "basin"]
+    assert len(basin) >= 2
+    X = basin[["x0", "x1"]].to_numpy()
+    nearest = np.argmin(np.linalg.norm(X[:, None, :] - BRANIN_MINIMA[None, :, :], axis=2), axis=1)
+    d = np.linalg.norm(X - BRANIN_MINIMA[nearest], axis=1)
+    assert np.all(d < 1.5), d
+    assert np.all(basin["f"] < 1.5)
+    best = np.argmin(np.linalg.norm(BRANIN_MINIMA - res.x, axis=1))
+    assert set(nearest.tolist()) == set(range(3)) - {best}  # both other basins are refined, never the best one's
+    assert res.f - 0.397887 < 2e-3
