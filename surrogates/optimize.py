@@ -23,8 +23,13 @@ restarts; outputs standardised). Each iteration adds a batch of q true evaluatio
 Options: a composite objective f = max (min, mean) of k parts, each modelled by its own GP, its mean prediction the
 max of the parts' means (sharp where two parts cross) and its expected improvement a Monte Carlo estimate over the
 parts' predictions; the logarithm of a positive objective as the modelled value; a smallest distance of an
-exploration point from the evaluated points; a local phase at the end of the budget in which the exploration
-points too are sought inside the trust region.
+exploration point from the evaluated points; a local phase at the end of the budget in which the second and
+later points of a batch are exploitation points of the other basins (multi-start: from each of the best feasible
+evaluations that lie apart from the best one and from each other, the constrained posterior-mean minimum in a box
+about it, the lowest predicted first; one point per basin and batch), and, where fewer basins are left than the
+batch has points, the exploration points are sought inside the trust region. A surface with several narrow valleys
+of nearly equal depth thus keeps its second- and third-best valleys refined to the end instead of only the first
+one found.
 
 Stopping: the evaluation budget; or, for ``patience`` iterations in a row, a largest constrained EI below
 ``ei_tol`` times the range of the observed objective with the trust region at its smallest (or the exploitation
@@ -124,8 +129,8 @@ class OptimizationResult:
     ``x``, ``f`` and ``constraints`` are the values of a true evaluation (the history row ``index``); the
     surrogates' prediction at that point when it was chosen is ``predicted_f`` +- ``predicted_f_std`` (NaN for a
     point of the initial design). ``history`` has one row per true evaluation: ``evaluation`` (1, 2, ...),
-    ``iteration`` (0: initial design), ``kind`` (``initial``, ``given``, ``exploit``, ``explore``,
-    ``space-filling``, ``verify``),
+    ``iteration`` (0: initial design), ``kind`` (``initial``, ``given``, ``exploit``, ``basin`` (exploitation
+    of another basin in the local phase), ``explore``, ``space-filling``, ``verify``),
     the inputs, ``f``, the constraint outputs, ``feasible``, ``failed`` (non-finite output), ``best_so_far`` (best
     feasible f up to that row), ``predicted_f``, ``predicted_f_std``, ``acquisition`` and ``trust_radius``.
     """
@@ -471,7 +476,8 @@ def _propose(search: _Search, models: _Models, q: int, rng, it: int, opts: _Opti
     With q = 1 the iterations alternate: exploitation on odd ones, expected improvement on even ones. An
     exploration point whose acquisition is below ``0.01 ei_tol ei_scale`` (nothing left to expect there) is not
     evaluated; one closer than ``min_spacing`` to an evaluated or chosen point is not proposed. With ``local``
-    (the last ``local_share`` of the budget) the exploration points are sought inside the trust region too.
+    (the last ``local_share`` of the budget) and q > 1 the points after the exploitation point are first those of
+    the other basins (:func:`_basin_minima`), then exploration points sought inside the trust region.
     """
     feas = search.feasible(models.constraints)
     Fm = opts.model_values(search.F)
@@ -650,8 +656,9 @@ def constrained_minimize(evaluate, bounds, constraints=(), *, names=None, n_init
         Model log f instead of f (a positive objective spanning orders of magnitude, or with a steep plateau);
         the predictions in the history are then the median exp(mu) and the first-order std exp(mu) s.
     local_share : float
-        Share of the budget at its end during which the exploration points too are sought inside the trust
-        region (a local phase that refines the best basin found).
+        Share of the budget at its end (the local phase) during which the second and later points of a batch
+        are exploitation points of the other basins found (:func:`_basin_minima`), the rest sought inside the
+        trust region (a local phase that refines the best two or three basins found).
     n_parts, combine : int, {"max", "min", "mean"}
         A composite objective f = combine(p_1, ..., p_k) of ``n_parts`` parts (e.g. a response at each of several
         operating points, f their worst): ``evaluate`` then returns ``(f, G, P)`` with P of shape (n, k) (G may be
