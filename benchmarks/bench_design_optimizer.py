@@ -35,6 +35,14 @@ Measured 2026-12-19 on the shared 2-core machine, one worker, the defaults (15 x
 Rerun from the cached grid (recomputed once with the final design runner: the same 225 rows, best 240.03 N, 159 s)
 the optimiser gave the same six optima to all digits (the runs are deterministic), median 49 s per seed (LU 1.03
 ms then: the load of the shared machine moves both). ``--n-initial 16`` instead of 12 met the target for 3 of 6.
+
+Measured 2026-12-20 with the local phase that polishes the other basins too (``surrogates.optimize``, module
+docstring), seeds 0-9, the same grid (recomputed: the same 225 values), 45 design points = 90 dynamic runs each:
+verified optima 241.9 / 232.9 / 238.9 / 233.1 / 242.6 / 235.0 / 232.5 / 237.6 / 233.3 / 236.3 N, i.e. -3.1 % to
++1.1 % of the grid's best, the target met for 10 of 10 (median -1.8 %). The previous local phase (all of a batch in
+the best run's trust region), run beside it: 256.2 / 232.7 / 234.8 / 239.3 / 237.7 / 234.8 / 235.3 / 236.6 /
+233.1 / 235.9 N, met for 9 of 10 (median -1.8 %, seed 0 +6.7 %). Wall times 23-73 s per seed with two benchmarks
+sharing the 2 cores (not a comparison of the versions).
 """
 
 from __future__ import annotations
