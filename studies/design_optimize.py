@@ -299,8 +299,8 @@ def plot_history(history: pd.DataFrame, path: Path, response: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    marks = {"given": "s", "baseline": "P", "initial": "o", "exploit": "^", "basin": "v", "explore": "D", "space-filling": "x",
-             "verify": "*"}
+    marks = {"given": "s", "baseline": "P", "initial": "o", "exploit": "^", "basin": "v", "explore": "D",
+             "space-filling": "x", "verify": "*"}
     for kind, group in history.groupby("kind", sort=False):
         feas = group["feasible"].to_numpy(dtype=bool)
         ax.plot(group["evaluation"][feas], group["objective"][feas], marks.get(kind, "."), ls="", label=kind)
