@@ -22,7 +22,6 @@ hash, the film models' ids for ``tehl``, the sampler) and a content hash of the 
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -31,13 +30,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from doe.checkpoint import Journal, Memory, run_key
 from doe.datahash import content_hash
 from doe.design_file import DesignSpace, objective_and_constraints, scenario_column
-from doe.files import read_parquet, write_atomic
+from doe.files import read_hashed_frame, write_hashed_frame
 from doe.sweep_runner import run_tasks
 from dynamics.integrate import InstabilityError
 from dynamics.kinematics import pairs_of
@@ -211,13 +208,8 @@ def write_design_dataset(path: str | Path, frame: pd.DataFrame, metadata: Mappin
 
     The content hash covers every column but the wall times (a rerun of the same design hashes alike).
     """
-    digest = _rows_hash(frame)
-    table = pa.Table.from_pandas(frame, preserve_index=False)
-    meta = {**dict(metadata), "content_hash": digest, "columns": list(frame.columns)}
-    table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                           DESIGN_METADATA_KEY: canonical_json(meta).encode("utf-8")})
-    write_atomic(Path(path), lambda handle: pq.write_table(table, handle))
-    return digest
+    return write_hashed_frame(path, frame, DESIGN_METADATA_KEY, {**dict(metadata), "columns": list(frame.columns)},
+                              _rows_hash)
 
 
 def load_design_dataset(path: str | Path) -> tuple[pd.DataFrame, dict]:
@@ -225,12 +217,4 @@ def load_design_dataset(path: str | Path) -> tuple[pd.DataFrame, dict]:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"design dataset {str(path)!r} does not exist or is not a file")
-    table = read_parquet(path)
-    raw = (table.schema.metadata or {}).get(DESIGN_METADATA_KEY)
-    if raw is None:
-        raise ValueError(f"{str(path)!r} is not a design dataset (no {DESIGN_METADATA_KEY.decode()} metadata)")
-    meta = json.loads(raw)
-    frame = table.to_pandas(use_threads=False)
-    if _rows_hash(frame) != meta.get("content_hash"):
-        raise ValueError(f"{str(path)!r}: the rows do not match the stored content hash (the file was changed)")
-    return frame, meta
+    return read_hashed_frame(path, DESIGN_METADATA_KEY, "design dataset", _rows_hash)

@@ -33,16 +33,19 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import re
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import BinaryIO
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from tehl_solver.provenance import canonical_json
 
 try:
     import fcntl
@@ -50,7 +53,7 @@ except ImportError:  # pragma: no cover - not POSIX
     fcntl = None
 
 __all__ = ["STALE_LIMIT", "LOCK_POLL_S", "temp_path", "lock_file", "write_atomic", "remove_stale_temps",
-           "writer_lock", "read_parquet", "is_unreadable"]
+           "writer_lock", "read_parquet", "is_unreadable", "write_hashed_frame", "read_hashed_frame"]
 
 STALE_LIMIT = 64
 """Most temporary files of killed writers one write removes (a folder full of them costs a bounded time)."""
@@ -261,3 +264,28 @@ def is_unreadable(exc: BaseException) -> bool:
     """Whether an error of :func:`read_parquet` says the file cannot be read at all (permission denied, an I/O
     error: an :class:`OSError` with an errno and the file's name), not that its content is not Parquet."""
     return isinstance(exc, OSError) and exc.errno is not None and exc.filename is not None
+
+
+def write_hashed_frame(path: str | os.PathLike, frame, key: bytes, metadata: Mapping, rows_hash) -> str:
+    """Write a pandas frame to Parquet atomically, with ``metadata`` plus the frame's content hash
+    (``rows_hash(frame)``) as canonical JSON under the schema metadata ``key``; returns the hash."""
+    digest = rows_hash(frame)
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    meta = {**dict(metadata), "content_hash": digest}
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), key: canonical_json(meta).encode("utf-8")})
+    write_atomic(Path(path), lambda handle: pq.write_table(table, handle))
+    return digest
+
+
+def read_hashed_frame(path: str | os.PathLike, key: bytes, kind: str, rows_hash):
+    """Read a frame of :func:`write_hashed_frame` and its metadata; a file without ``key`` (not a ``kind``) or
+    whose rows no longer give the stored content hash (the file was changed) is a ``ValueError``."""
+    table = read_parquet(path)
+    raw = (table.schema.metadata or {}).get(key)
+    if raw is None:
+        raise ValueError(f"{str(path)!r} is not a {kind} (no {key.decode()} metadata)")
+    meta = json.loads(raw)
+    frame = table.to_pandas(use_threads=False)
+    if rows_hash(frame) != meta.get("content_hash"):
+        raise ValueError(f"{str(path)!r}: the rows do not match the stored content hash (the file was changed)")
+    return frame, meta

@@ -18,20 +18,17 @@ import json
 import math
 import time
 from collections.abc import Callable, Mapping
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
-from doe.files import read_parquet
+from doe.files import read_hashed_frame, write_hashed_frame
 from doe.lhs import latin_hypercube
 from doe.oracle import register_oracle, solver_settings
 from doe.point import failure_reason
 from doe.space import DEFAULT_MARGINS, as_gearbox, design_space
 from tehl_solver.contact import Contact
-from tehl_solver.provenance import canonical_json, content_hash
+from tehl_solver.provenance import content_hash
 from tehl_solver.solve import solve
 from tehl_solver.squeeze import film_damping
 from tehl_solver.variables import INPUTS
@@ -169,23 +166,9 @@ def write_squeeze_dataset(path, frame: pd.DataFrame, metadata: Mapping) -> str:
     missing = [c for c in SQUEEZE_COLUMNS if c not in frame.columns]
     if missing:
         raise ValueError(f"frame lacks the squeeze columns {missing}")
-    digest = _rows_hash(frame)
-    table = pa.Table.from_pandas(frame[list(SQUEEZE_COLUMNS)], preserve_index=False)
-    meta = {**dict(metadata), "content_hash": digest}
-    table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                           _METADATA_KEY: canonical_json(meta).encode("utf-8")})
-    pq.write_table(table, Path(path))
-    return digest
+    return write_hashed_frame(path, frame[list(SQUEEZE_COLUMNS)], _METADATA_KEY, metadata, _rows_hash)
 
 
 def load_squeeze_dataset(path) -> tuple[pd.DataFrame, dict]:
     """Read a squeeze design written by :func:`write_squeeze_dataset`; a changed row is an error."""
-    table = read_parquet(Path(path))  # in this thread: no Arrow pool task outlives the read
-    raw = (table.schema.metadata or {}).get(_METADATA_KEY)
-    if raw is None:
-        raise ValueError(f"{str(path)!r} is not a squeeze dataset (no {_METADATA_KEY.decode()} metadata)")
-    meta = json.loads(raw)
-    frame = table.to_pandas(use_threads=False)
-    if _rows_hash(frame) != meta.get("content_hash"):
-        raise ValueError(f"{str(path)!r}: the rows do not match the stored content hash (the file was changed)")
-    return frame, meta
+    return read_hashed_frame(path, _METADATA_KEY, "squeeze dataset", _rows_hash)
