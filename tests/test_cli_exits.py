@@ -14,6 +14,7 @@ the reason, where that tool or privilege is not available.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -117,7 +118,19 @@ def _as_nobody() -> tuple[str, ...]:
         pytest.skip("switching to the user nobody needs root (a non-root run is itself the unprivileged case)")
     if shutil.which("setpriv") is None:
         pytest.skip("setpriv (util-linux) is not installed")
-    return ("setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups")
+    prefix = ("setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups")
+    if not _nobody_can_import(prefix):
+        pytest.skip(f"the user nobody cannot read this checkout ({ROOT}, e.g. a clone inside a mode-0700 folder)")
+    return prefix
+
+
+@functools.cache
+def _nobody_can_import(prefix: tuple[str, ...]) -> bool:
+    """Whether the user nobody can run this checkout's code at all (its folders must be readable to others)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(_numba_cache())}
+    probe = subprocess.run([*prefix, sys.executable, "-c", "import cli"], cwd=tempfile.gettempdir(), env=env,
+                           capture_output=True, text=True, timeout=120)
+    return probe.returncode == 0
 
 
 @pytest.fixture()
