@@ -280,8 +280,7 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
             def upstream(T):  # noqa: F811 - the same terms, compiled
                 return y_0 + wall_upstream(np.ascontiguousarray(T).ravel(), nz, linear, Mc, j1, j2)
 
-            def fused(v):
-                return wall_operator(lu_t, kl, ku, piv, scale, nz, v, linear, Mc, j1, j2)
+            fused = (lu_t, kl, ku, piv, scale, nz, linear, Mc, j1, j2)
         return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol, fused)
     T = T_prev
     for _ in range(sweeps):
@@ -301,7 +300,8 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     The temperatures are affine in y, T = T_b + A^-1 S y, so the band solves A^-1 S v of the Krylov vectors and
     their operator products are kept and combined with the GMRES coefficients: T and the true residual
     y_b - (I - K) y come out of the same combinations as y, without two more band solves and one more product.
-    ``fused(v)``, if given, returns the same pair as the products here, (A^-1 S v, (I - K) v), compiled.
+    ``fused``, if given, holds the arguments of :func:`wall_operator` (all but ``v``): the products are then compiled
+    and the whole restarted GMRES runs in one compiled call (:func:`_gmres_fused`, the same algorithm).
     Raises ConvergenceError when the relative residual stays above max(1e-6, 100 rtol)."""
     N = n * nz
     zero = np.zeros(N)
@@ -314,12 +314,13 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     def apply(v):
         """(A^-1 S v, (I - K) v)."""
         products[0] += 1
-        if fused is not None:
-            return fused(v)
         z = solve_with(v, zero)
         return z.ravel(), v - (upstream(z) - y_0)
 
     y = upstream(T_prev)  # the starting wall parts: those of the previous temperatures
+    if fused is not None:
+        y, z_y, a_y, products[0] = _gmres_fused(*fused, y, y_b, bnorm, rtol, restart, cycles)
+        return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
     z_y, a_y = apply(y)
     rel = math.inf
     for _ in range(cycles):
@@ -359,12 +360,86 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
         y = y + V[:k].T @ c
         z_y = z_y + Zs[:k].T @ c
         a_y = a_y + AV[:k].T @ c
+    return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
+
+
+def _checked_walls(T_b, y, z_y, a_y, y_b, bnorm: float, rtol: float, products: int, n: int, nz: int):
+    """The temperatures T_b + A^-1 S y of the GMRES solution ``y`` of the wall coupling; ConvergenceError when the
+    true relative residual ||y_b - (I - K) y|| / ||y_b|| is above max(1e-6, 100 rtol)."""
     rel = float(np.linalg.norm(y_b - a_y)) / bnorm
     if not (rel <= max(1e-6, 100.0 * rtol) and np.all(np.isfinite(y))):
         raise ConvergenceError(f"GMRES of the energy equation's wall coupling did not converge (relative "
-                               f"residual {rel:.3g} after {products[0]} operator products)", residual=float(rel),
-                               iterations=products[0])
+                               f"residual {rel:.3g} after {products} operator products)", residual=float(rel),
+                               iterations=products)
     return (T_b + z_y).reshape(n, nz)
+
+
+@nb.njit(cache=True, nogil=True)
+def _gmres_fused(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, y, y_b, bnorm, rtol, restart,
+                 cycles):  # pragma: no cover - numba
+    """The restarted GMRES of :func:`_krylov_walls` in one compiled call, its products by :func:`wall_operator`:
+    modified Gram-Schmidt, Givens rotations, back substitution of the small Hessenberg system (Saad & Schultz
+    1986), and the band solves and operator products of the Krylov vectors combined with the same coefficients as
+    ``y``. Returns ``(y, z_y, a_y, products)`` with z_y = A^-1 S y and a_y = (I - K) y."""
+    m = y.size
+    y = y.copy()
+    z_y, a_y = wall_operator(lu_t, kl, ku, piv, scale, nz, y, lin, Moff, jae1, jae2)
+    N = z_y.size
+    products = 1
+    for _ in range(cycles):
+        r = y_b - a_y
+        beta = math.sqrt(np.dot(r, r))
+        rel = beta / bnorm
+        if rel <= rtol or not math.isfinite(rel):
+            break
+        V = np.empty((restart + 1, m))
+        Zs = np.empty((restart, N))
+        AV = np.empty((restart, m))
+        H = np.zeros((restart + 1, restart))
+        cs = np.zeros(restart)
+        sn = np.zeros(restart)
+        g = np.zeros(restart + 1)
+        g[0] = beta
+        V[0] = r / beta
+        k = restart
+        for j in range(restart):
+            zj, aj = wall_operator(lu_t, kl, ku, piv, scale, nz, V[j].copy(), lin, Moff, jae1, jae2)
+            products += 1
+            Zs[j] = zj
+            AV[j] = aj
+            w = aj.copy()
+            for i in range(j + 1):
+                hij = np.dot(w, V[i])
+                H[i, j] = hij
+                w -= hij * V[i]
+            h_next = math.sqrt(np.dot(w, w))
+            for i in range(j):  # earlier rotations on the new column
+                a, b = H[i, j], H[i + 1, j]
+                H[i, j] = cs[i] * a + sn[i] * b
+                H[i + 1, j] = -sn[i] * a + cs[i] * b
+            d = math.hypot(H[j, j], h_next)
+            if d > 0.0:
+                cs[j], sn[j] = H[j, j] / d, h_next / d
+            else:
+                cs[j], sn[j] = 1.0, 0.0
+            H[j, j] = d
+            g[j + 1] = -sn[j] * g[j]
+            g[j] *= cs[j]
+            if abs(g[j + 1]) <= rtol * bnorm or h_next <= 1e-300:
+                k = j + 1
+                break
+            V[j + 1] = w / h_next
+        c = np.zeros(k)  # back substitution of the upper triangular H[:k, :k] c = g[:k]
+        for i in range(k - 1, -1, -1):
+            acc = g[i]
+            for q in range(i + 1, k):
+                acc -= H[i, q] * c[q]
+            c[i] = acc / H[i, i]
+        for q in range(k):
+            y += c[q] * V[q]
+            z_y += c[q] * Zs[q]
+            a_y += c[q] * AV[q]
+    return y, z_y, a_y, products
 
 
 def gmres(matvec, b: np.ndarray, x0: np.ndarray, *, rtol: float = 1e-9, restart: int = 30, cycles: int = 4):

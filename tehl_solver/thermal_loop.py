@@ -37,6 +37,9 @@ _TOL = (1e-4, 5e-5)
 #: Anderson mixing factors (default, robust; and the last retry of a point that the robust settings do not converge)
 _MIXING = (0.5, 0.35)
 _LAST_MIXING = 0.2
+#: iterates that Anderson mixing combines, and the largest temperature change per thermal iteration [K]
+_DEPTH = 6
+_TRUST_K = 40.0
 #: a default-settings iteration (from the third on) whose temperature change [K] grows by more than the factor
 #: _DIVERGE over the last one's, to more than _DIVERGE_K, is diverging: it hands over to the robust retry at once
 #: (instead of after 20 iterations; the robust settings converge those points in a few iterations)
@@ -152,7 +155,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         lf = _eyring_log_factor(s, iso.P, iso.H, T, rheology)
     prm = _energy_parameters(s)
     P, H0 = iso.P, iso.H0
-    mixer = _Anderson(depth=6, beta=beta if beta is not None else _MIXING[1] if robust else _MIXING[0])
+    mixer = _Anderson(depth=_DEPTH, beta=beta if beta is not None else _MIXING[1] if robust else _MIXING[0])
     max_outer = 150 if robust else 60
     max_step = 0.15 if robust else 0.5
     prev = (math.inf, math.inf, math.inf)
@@ -248,13 +251,14 @@ def _energy_parameters(s: _Setup) -> EnergyParameters:
 
 def _mix(mixer: _Anderson, T, lf, T_new, lf_new, T0: float):
     """The next temperatures [K] and Eyring log factors from Anderson mixing of the state (T - T0)/100 K, lf,
-    within a trust region: at most 40 K change per iteration, temperatures the Roelands law can take, lf <= 0."""
+    within a trust region: at most _TRUST_K (40 K) change per iteration, temperatures the Roelands law can take,
+    lf <= 0."""
     n, nz = T.shape
     state = np.concatenate(((T - T0).ravel() / 100.0, lf.ravel()))
     g_state = np.concatenate(((T_new - T0).ravel() / 100.0, lf_new.ravel()))
     nxt = mixer.step(state, g_state)
     T_mix = T0 + 100.0 * nxt[: n * nz].reshape(n, nz)
-    T = np.clip(np.clip(T_mix, T - 40.0, T + 40.0), T0 - 80.0, T0 + 800.0)
+    T = np.clip(np.clip(T_mix, T - _TRUST_K, T + _TRUST_K), T0 - 80.0, T0 + 800.0)
     return T, np.minimum(nxt[n * nz :].reshape(n, nz), 0.0)
 
 

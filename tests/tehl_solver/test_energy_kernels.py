@@ -121,7 +121,7 @@ def test_reynolds_residual_terms_match_the_formula():
 
 
 def test_a_point_the_robust_pass_leaves_unconverged_gets_the_last_more_damped_pass(monkeypatch):
-    """With the robust mixing spoilt (1.6: over-relaxed), the extreme corner of the gear
+    """With the robust mixing spoilt (1.8: over-relaxed), the extreme corner of the gear
     envelope (p_h ~ 2.8 GPa, sliding 34 m/s) is left to the last pass (mixing 0.2), which converges it to the
     answer of the default settings (within the iteration's tolerance, as in test_warm_batch)."""
     from tehl_solver import Contact, solve
@@ -138,7 +138,7 @@ def test_a_point_the_robust_pass_leaves_unconverged_gets_the_last_more_damped_pa
         return out
 
     monkeypatch.setattr(solve_mod, "_thermal", counted)
-    monkeypatch.setattr(thermal_loop, "_MIXING", (0.5, 1.6))
+    monkeypatch.setattr(thermal_loop, "_MIXING", (0.5, 1.8))
     r = solve(c)
     assert passes[-1] == (thermal_loop._LAST_MIXING, True) and not any(ok for _, ok in passes[:-1])
     assert_allclose(r.h_c, ref.h_c, rtol=1e-3)
