@@ -211,7 +211,7 @@ def wall_upstream(z, nz, lin, Moff, jae1, jae2):  # pragma: no cover - numba
     row 5, entries 0-2); ``Moff`` is the strictly lower part of the moving-heat-source matrix."""
     n = lin.shape[2]
     out = np.empty(2 * n)
-    q = np.empty(n)
+    q = np.empty((2, n))
     for w in range(2):
         kw, kn, kn2 = int(lin[w, 5, 0]), int(lin[w, 5, 1]), int(lin[w, 5, 2])
         for i in range(n):
@@ -220,13 +220,17 @@ def wall_upstream(z, nz, lin, Moff, jae1, jae2):  # pragma: no cover - numba
                 qi += lin[w, 3, i] * z[(i - 1) * nz + kw]
             if i < n - 1:
                 qi += lin[w, 4, i] * z[(i + 1) * nz + kw]
-            q[i] = qi
-        jae = jae1 if w == 0 else jae2
-        for i in range(n):
-            acc = 0.0
-            for j in range(i):
-                acc += Moff[i, j] * q[j]
-            out[w * n + i] = jae * acc
+            q[w, i] = qi
+    # both walls in one pass over the rows of M_up (the same sums in the same order, half the memory traffic)
+    for i in range(n):
+        acc1 = 0.0
+        acc2 = 0.0
+        for j in range(i):
+            m = Moff[i, j]
+            acc1 += m * q[0, j]
+            acc2 += m * q[1, j]
+        out[i] = jae1 * acc1
+        out[n + i] = jae2 * acc2
     return out
 
 
@@ -306,7 +310,6 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     N = n * nz
     zero = np.zeros(N)
     T_b = solve_with(np.zeros(2 * n), base).ravel()
-    y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
     y_b = upstream(T_b.reshape(n, nz))
     bnorm = float(np.linalg.norm(y_b)) or 1.0
     products = [0]
@@ -321,6 +324,7 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     if fused is not None:
         y, z_y, a_y, products[0] = _gmres_fused(*fused, y, y_b, bnorm, rtol, restart, cycles)
         return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
+    y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
     z_y, a_y = apply(y)
     rel = math.inf
     for _ in range(cycles):

@@ -44,11 +44,14 @@ class FlowField:
     eta_eff: np.ndarray  # (n, nz) effective viscosity [Pa s]
 
 
+@lru_cache(maxsize=16)
 def layer_weights(nz: int) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform layer positions Z_k in [0, 1] and trapezoid weights."""
+    """Uniform layer positions Z_k in [0, 1] and trapezoid weights (built once per ``nz``, read-only)."""
     Z = np.linspace(0.0, 1.0, nz)
     wz = np.full(nz, 1.0 / (nz - 1))
     wz[0] = wz[-1] = 0.5 / (nz - 1)
+    Z.setflags(write=False)
+    wz.setflags(write=False)
     return Z, wz
 
 
