@@ -45,6 +45,12 @@ _TRUST_K = 40.0
 #: (instead of after 20 iterations; the robust settings converge those points in a few iterations)
 _DIVERGE = 2.5
 _DIVERGE_K = 20.0
+#: a default-settings iteration from the 20th on whose outputs still change by more than 30 times the tolerance is
+#: stagnating, and hands over to the robust retry, unless its temperature change [K] has fallen by the factor
+#: _PROGRESS over the last _PROGRESS_SPAN iterations (a slowly converging heavy point, which the robust retry would
+#: take again from the start, in more iterations); such a point carries on to the robust tolerance _TOL[1]
+_PROGRESS = 0.5
+_PROGRESS_SPAN = 4
 #: a point whose first energy solve changes the temperatures by less than _EASY_K [K] (light heating) mixes with
 #: the factor _EASY_BETA instead of _MIXING[0]: its map is contractive, and the lighter damping saves iterations
 _EASY_K = 30.0
@@ -168,6 +174,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
     dT = math.inf if T_start is None else 0.5 * _SWITCH_K
     conservative = _SCHEME == "advective"  # True once on the final rows
     final_failed = False
+    dT_history: list[float] = []
     for outer in range(1, max_outer + 1):
         factor = np.exp(lf)
         # inexact inner solves: a few chord Newton steps while the temperatures move by more than _SETTLED_K, more
@@ -197,6 +204,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
             return out, T, flow, outer, math.inf, False
         dT_last = dT
         dT = float(np.max(np.abs(T_new - T)))
+        dT_history.append(dT)
         if not robust and _DIVERGE and outer >= 3 and dT > _DIVERGE_K and dT > _DIVERGE * dT_last:
             return out, T, flow, outer, math.inf, False  # diverging: the robust retry instead
         if outer == 1 and not robust and dT < _EASY_K:
@@ -213,7 +221,9 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
             outer, dh, d_rise, d_tau, dT, out.iterations,
         )
         if not robust and outer >= 20 and change > 30.0 * tol:
-            break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
+            if not _progressing(dT_history):
+                break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
+            tol = min(tol, _TOL[1])  # slow but steady: carry on, to the robust retry's tolerance
         if change < tol and (out.converged or (dT < _FINAL_DT_K and not final_failed)):
             # the strict pressure solve at the final temperatures; it also decides when the inexact inner solves
             # have not met their own tolerance but the temperatures have settled (below _FINAL_DT_K)
@@ -222,6 +232,14 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
                 return final, T, flow, outer, max(change, final.residual), final.converged
             final_failed = True  # tried once for unconverged inner solves; next time only after one converges
     return out, T, flow, outer, change, False
+
+
+def _progressing(dT_history: list[float]) -> bool:
+    """Whether the temperature change per iteration [K] has fallen by the factor ``_PROGRESS`` over the last
+    ``_PROGRESS_SPAN`` iterations (a slow but steady convergence, not a stagnation)."""
+    if not _PROGRESS or len(dT_history) <= _PROGRESS_SPAN:
+        return False
+    return dT_history[-1] < _PROGRESS * dT_history[-1 - _PROGRESS_SPAN]
 
 
 def _final_pressure(s: _Setup, T, lf, P, H0: float, max_step: float):

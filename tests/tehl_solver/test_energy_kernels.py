@@ -143,3 +143,36 @@ def test_a_point_the_robust_pass_leaves_unconverged_gets_the_last_more_damped_pa
     assert passes[-1] == (thermal_loop._LAST_MIXING, True) and not any(ok for _, ok in passes[:-1])
     assert_allclose(r.h_c, ref.h_c, rtol=1e-3)
     assert_allclose(r.dT_oil_max, ref.dT_oil_max, rtol=1e-3)
+
+
+def test_the_stagnation_rule_lets_a_steadily_converging_heavy_point_finish_its_default_pass(monkeypatch):
+    """A heavy, fast-sliding point (p_h ~ 1.1 GPa, sliding 25 m/s, oil rise ~ 200 K) whose default pass still changes
+    its outputs by more than 30 times the tolerance at the 20th iteration, but whose temperature change per
+    iteration keeps falling, converges in that pass (to the robust tolerance) instead of being handed to the robust
+    retry from the start; its answer is the robust retry's within the iteration's tolerances (today's robust
+    answer: the rule switched off)."""
+    from tehl_solver import Contact, solve
+
+    assert thermal_loop._progressing([8.0, 7.0, 5.0, 4.0, 3.9])
+    assert not thermal_loop._progressing([8.0, 7.0, 5.0, 4.5, 4.1]) and not thermal_loop._progressing([8.0, 3.0])
+    solve_mod = importlib.import_module("tehl_solver.solve")
+    c = Contact(R=0.011443, u_e=21.34, srr=-1.16, w=3.62e5)
+    passes = []
+    inner = solve_mod._thermal
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        passes.append((args[2], out[3], out[5]))
+        return out
+
+    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    r = solve(c)
+    assert len(passes) == 1 and passes[0][0] is False and passes[0][1] > 20 and passes[0][2]
+    monkeypatch.setattr(thermal_loop, "_PROGRESS", 0.0)  # the rule off: the stagnation hands over at iteration 20
+    passes.clear()
+    ref = solve(c)
+    assert [p[0] for p in passes] == [False, True]
+    assert_allclose(r.h_c, ref.h_c, rtol=3e-4)
+    assert_allclose(r.friction, ref.friction, rtol=3e-4)
+    assert_allclose(r.dT_oil_max, ref.dT_oil_max, rtol=3e-4)
+    assert_allclose(r.p_max, ref.p_max, rtol=3e-4)
