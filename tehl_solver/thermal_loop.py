@@ -48,9 +48,11 @@ _DIVERGE_K = 20.0
 #: a default-settings iteration from the 20th on whose outputs still change by more than 30 times the tolerance is
 #: stagnating, and hands over to the robust retry, unless its temperature change [K] has fallen by the factor
 #: _PROGRESS over the last _PROGRESS_SPAN iterations (a slowly converging heavy point, which the robust retry would
-#: take again from the start, in more iterations); such a point carries on to the robust tolerance _TOL[1]
+#: take again from the start, in more iterations); such a point carries on to the robust tolerance _TOL[1], up to
+#: _PROGRESS_MAX iterations
 _PROGRESS = 0.5
 _PROGRESS_SPAN = 4
+_PROGRESS_MAX = 45
 #: a point whose first energy solve changes the temperatures by less than _EASY_K [K] (light heating) mixes with
 #: the factor _EASY_BETA instead of _MIXING[0]: its map is contractive, and the lighter damping saves iterations
 _EASY_K = 30.0
@@ -221,7 +223,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
             outer, dh, d_rise, d_tau, dT, out.iterations,
         )
         if not robust and outer >= 20 and change > 30.0 * tol:
-            if not _progressing(dT_history):
+            if outer >= _PROGRESS_MAX or not _progressing(dT_history):
                 break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
             tol = min(tol, _TOL[1])  # slow but steady: carry on, to the robust retry's tolerance
         if change < tol and (out.converged or (dT < _FINAL_DT_K and not final_failed)):
