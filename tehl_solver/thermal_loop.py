@@ -175,8 +175,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
     # a warm start is near the solution: the conservative rows from the first iteration on
     dT = math.inf if T_start is None else 0.5 * _SWITCH_K
     conservative = _SCHEME == "advective"  # True once on the final rows
-    final_failed = False
-    dT_history: list[float] = []
+    final_failed, dT_history = False, []
     for outer in range(1, max_outer + 1):
         factor = np.exp(lf)
         # inexact inner solves: a few chord Newton steps while the temperatures move by more than _SETTLED_K, more
@@ -218,10 +217,8 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         dh, d_rise, d_tau = _relative_changes(outputs, prev, lub.eyring_stress)
         prev = outputs
         change = max(dh, d_rise, d_tau)
-        logger.debug(
-            "thermal iteration %d: dh=%.3g drise=%.3g dtau=%.3g (dT=%.3g K), %d Newton steps",
-            outer, dh, d_rise, d_tau, dT, out.iterations,
-        )
+        logger.debug("thermal iteration %d: dh=%.3g drise=%.3g dtau=%.3g (dT=%.3g K), %d Newton steps",
+                     outer, dh, d_rise, d_tau, dT, out.iterations)
         if not robust and outer >= 20 and change > 30.0 * tol:
             if outer >= _PROGRESS_MAX or not _progressing(dT_history):
                 break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
