@@ -53,6 +53,9 @@ _DIVERGE_K = 20.0
 _PROGRESS = 0.5
 _PROGRESS_SPAN = 4
 _PROGRESS_MAX = 45
+#: from this iteration on, a default pass whose outputs still change by more than the tolerance (if by less than
+#: 30 times it) and whose temperature change per iteration does not fall is stagnating too
+_STALL_AT = 30
 #: a point whose first energy solve changes the temperatures by less than _EASY_K [K] (light heating) mixes with
 #: the factor _EASY_BETA instead of _MIXING[0]: its map is contractive, and the lighter damping saves iterations
 _EASY_K = 30.0
@@ -219,10 +222,9 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         change = max(dh, d_rise, d_tau)
         logger.debug("thermal iteration %d: dh=%.3g drise=%.3g dtau=%.3g (dT=%.3g K), %d Newton steps",
                      outer, dh, d_rise, d_tau, dT, out.iterations)
-        if not robust and outer >= 20 and change > 30.0 * tol:
-            if outer >= _PROGRESS_MAX or not _progressing(dT_history):
-                break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
-            tol = min(tol, _TOL[1])  # slow but steady: carry on, to the robust retry's tolerance
+        tol = tol if robust else _default_tolerance(outer, change, tol, dT_history)
+        if tol is None:
+            break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
         if change < tol and (out.converged or (dT < _FINAL_DT_K and not final_failed)):
             # the strict pressure solve at the final temperatures; it also decides when the inexact inner solves
             # have not met their own tolerance but the temperatures have settled (below _FINAL_DT_K)
@@ -231,6 +233,19 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
                 return final, T, flow, outer, max(change, final.residual), final.converged
             final_failed = True  # tried once for unconverged inner solves; next time only after one converges
     return out, T, flow, outer, change, False
+
+
+def _default_tolerance(outer: int, change: float, tol: float, dT_history: list[float]) -> float | None:
+    """The tolerance of a default-settings iteration ``outer`` whose outputs changed by ``change``, or None where it
+    stagnates: from the 20th iteration with changes above 30 times the tolerance, or from the _STALL_AT-th with any
+    change above it, while the temperature change per iteration does not fall (:func:`_progressing`); a point
+    that still changes by more than 30 times the tolerance but progresses carries on, to the robust tolerance, up
+    to _PROGRESS_MAX iterations."""
+    if outer < 20 or change <= tol:
+        return tol
+    if change > 30.0 * tol:
+        return None if outer >= _PROGRESS_MAX or not _progressing(dT_history) else min(tol, _TOL[1])
+    return None if outer >= _STALL_AT and not _progressing(dT_history) else tol
 
 
 def _progressing(dT_history: list[float]) -> bool:

@@ -176,3 +176,45 @@ def test_the_stagnation_rule_lets_a_steadily_converging_heavy_point_finish_its_d
     assert_allclose(r.friction, ref.friction, rtol=3e-4)
     assert_allclose(r.dT_oil_max, ref.dT_oil_max, rtol=3e-4)
     assert_allclose(r.p_max, ref.p_max, rtol=3e-4)
+
+
+def test_default_tolerance_rules():
+    """The stagnation rules of the default pass on synthetic histories (tolerance 1e-4): before the 20th iteration
+    or once converged nothing happens; above 30x the tolerance a falling temperature change carries on to the
+    robust tolerance (to 45 iterations), a flat one hands over; between 1x and 30x a flat one hands over from the
+    30th iteration."""
+    rule = thermal_loop._default_tolerance
+    flat, falling = [4.0, 3.0, 5.0, 3.5, 4.0], [8.0, 7.0, 5.0, 4.0, 3.0]
+    assert rule(19, 1.0, 1e-4, flat) == 1e-4 and rule(40, 5e-5, 1e-4, flat) == 1e-4
+    assert rule(25, 5e-3, 1e-4, flat) is None and rule(25, 5e-3, 1e-4, falling) == thermal_loop._TOL[1]
+    assert rule(45, 5e-3, 1e-4, falling) is None
+    assert rule(29, 2e-3, 1e-4, flat) == 1e-4 and rule(30, 2e-3, 1e-4, flat) is None
+    assert rule(30, 2e-3, 1e-4, falling) == 1e-4
+
+
+def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteration(monkeypatch):
+    """A heavy point (R = 3.1 mm, p_h ~ 2.1 GPa) whose default pass hovers with output changes of 1-30x the
+    tolerance and a flat temperature change of 2-6 K per iteration: it hands over to the robust retry at the 30th
+    iteration instead of running to the 60th; the robust retry starts from the isothermal solution either way, so the
+    answer is the same (to rounding) as with the rule off."""
+    from tehl_solver import Contact, solve
+
+    solve_mod = importlib.import_module("tehl_solver.solve")
+    c = Contact(R=0.0030671547207441873, u_e=1.8907076661382867, srr=0.8633847588065287, w=363128.6310791348)
+    passes = []
+    inner = solve_mod._thermal
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        passes.append((args[2], out[3], out[5]))
+        return out
+
+    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    r = solve(c)
+    assert [(p[0], p[1]) for p in passes[:1]] == [(False, thermal_loop._STALL_AT)] and passes[-1][0] and passes[-1][2]
+    monkeypatch.setattr(thermal_loop, "_STALL_AT", 10**6)  # the rule off: the default pass runs to its 60th iteration
+    passes.clear()
+    ref = solve(c)
+    assert passes[0][:2] == (False, 60) and passes[-1][2]
+    for name in ("h_c", "h_min", "friction", "p_max", "dT_oil_max"):
+        assert_allclose(getattr(r, name), getattr(ref, name), rtol=1e-9)
