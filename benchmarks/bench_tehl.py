@@ -51,8 +51,9 @@ from scipy.stats import qmc  # noqa: E402
 import tehl_solver  # noqa: E402
 from tehl_solver.batch import neighbour_order  # noqa: E402
 
-#: the oracle of main before this round of speed work (60c910b); 43bb6a8 is main before the first round
-BASELINE_REV = "60c910b"
+#: the oracle of main before this round of speed work (3ef326d); 60c910b and 43bb6a8 are main before the second
+#: and the first round
+BASELINE_REV = "3ef326d"
 ROOT = Path(__file__).resolve().parents[1]
 _LO = np.log([2e-3, 0.5, 1e4])
 _HI = np.log([6e-2, 25.0, 6e5])

@@ -54,7 +54,7 @@ _PROGRESS = 0.5
 _PROGRESS_SPAN = 4
 _PROGRESS_MAX = 45
 #: from this iteration on, a default pass whose outputs still change by more than the tolerance (if by less than
-#: 30 times it) and whose temperature change per iteration does not fall is stagnating too
+#: 30 times it) and whose temperature change per iteration no longer falls (:func:`_falling`) is stagnating too
 _STALL_AT = 30
 #: a point whose first energy solve changes the temperatures by less than _EASY_K [K] (light heating) mixes with
 #: the factor _EASY_BETA instead of _MIXING[0]: its map is contractive, and the lighter damping saves iterations
@@ -237,15 +237,23 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
 
 def _default_tolerance(outer: int, change: float, tol: float, dT_history: list[float]) -> float | None:
     """The tolerance of a default-settings iteration ``outer`` whose outputs changed by ``change``, or None where it
-    stagnates: from the 20th iteration with changes above 30 times the tolerance, or from the _STALL_AT-th with any
-    change above it, while the temperature change per iteration does not fall (:func:`_progressing`); a point
-    that still changes by more than 30 times the tolerance but progresses carries on, to the robust tolerance, up
-    to _PROGRESS_MAX iterations."""
+    stagnates: from the 20th iteration with changes above 30 times the tolerance unless the temperature change per
+    iteration halves (:func:`_progressing`; then it carries on, to the robust tolerance, up to _PROGRESS_MAX
+    iterations), or from the _STALL_AT-th with any change above the tolerance unless that change still falls
+    (:func:`_falling`)."""
     if outer < 20 or change <= tol:
         return tol
     if change > 30.0 * tol:
         return None if outer >= _PROGRESS_MAX or not _progressing(dT_history) else min(tol, _TOL[1])
-    return None if outer >= _STALL_AT and not _progressing(dT_history) else tol
+    return None if outer >= _STALL_AT and not _falling(dT_history) else tol
+
+
+def _falling(dT_history: list[float]) -> bool:
+    """Whether the temperature change per iteration [K] still falls at all: the median of the last four below 0.8
+    of the median of the four before (a slow linear convergence falls, a flat or flickering history does not)."""
+    if len(dT_history) < 8:
+        return True
+    return float(np.median(dT_history[-4:])) < 0.8 * float(np.median(dT_history[-8:-4]))
 
 
 def _progressing(dT_history: list[float]) -> bool:

@@ -181,15 +181,16 @@ def test_the_stagnation_rule_lets_a_steadily_converging_heavy_point_finish_its_d
 def test_default_tolerance_rules():
     """The stagnation rules of the default pass on synthetic histories (tolerance 1e-4): before the 20th iteration
     or once converged nothing happens; above 30x the tolerance a falling temperature change carries on to the
-    robust tolerance (to 45 iterations), a flat one hands over; between 1x and 30x a flat one hands over from the
-    30th iteration."""
+    robust tolerance (to 45 iterations), a flat one hands over; between 1x and 30x a flat or flickering one hands
+    over from the 30th iteration, a slowly falling one carries on."""
     rule = thermal_loop._default_tolerance
     flat, falling = [4.0, 3.0, 5.0, 3.5, 4.0], [8.0, 7.0, 5.0, 4.0, 3.0]
     assert rule(19, 1.0, 1e-4, flat) == 1e-4 and rule(40, 5e-5, 1e-4, flat) == 1e-4
     assert rule(25, 5e-3, 1e-4, flat) is None and rule(25, 5e-3, 1e-4, falling) == thermal_loop._TOL[1]
     assert rule(45, 5e-3, 1e-4, falling) is None
-    assert rule(29, 2e-3, 1e-4, flat) == 1e-4 and rule(30, 2e-3, 1e-4, flat) is None
-    assert rule(30, 2e-3, 1e-4, falling) == 1e-4
+    flat8, slow8 = [3.3, 4.4, 3.2, 4.5, 3.6, 5.8, 3.6, 4.1], [0.2, 0.16, 0.13, 0.11, 0.09, 0.08, 0.07, 0.06]
+    assert rule(29, 2e-3, 1e-4, flat8) == 1e-4 and rule(30, 2e-3, 1e-4, flat8) is None
+    assert rule(30, 2e-3, 1e-4, slow8) == 1e-4  # falls by ~12 % per iteration: a slow linear convergence
 
 
 def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteration(monkeypatch):
