@@ -37,11 +37,25 @@ _TOL = (1e-4, 5e-5)
 #: Anderson mixing factors (default, robust; and the last retry of a point that the robust settings do not converge)
 _MIXING = (0.5, 0.35)
 _LAST_MIXING = 0.2
+#: iterates that Anderson mixing combines, and the largest temperature change per thermal iteration [K]
+_DEPTH = 6
+_TRUST_K = 40.0
 #: a default-settings iteration (from the third on) whose temperature change [K] grows by more than the factor
 #: _DIVERGE over the last one's, to more than _DIVERGE_K, is diverging: it hands over to the robust retry at once
 #: (instead of after 20 iterations; the robust settings converge those points in a few iterations)
 _DIVERGE = 2.5
 _DIVERGE_K = 20.0
+#: a default-settings iteration from the 20th on whose outputs still change by more than 30 times the tolerance is
+#: stagnating, and hands over to the robust retry, unless its temperature change [K] has fallen by the factor
+#: _PROGRESS over the last _PROGRESS_SPAN iterations (a slowly converging heavy point, which the robust retry would
+#: take again from the start, in more iterations); such a point carries on to the robust tolerance _TOL[1], up to
+#: _PROGRESS_MAX iterations
+_PROGRESS = 0.5
+_PROGRESS_SPAN = 4
+_PROGRESS_MAX = 45
+#: from this iteration on, a default pass whose outputs still change by more than the tolerance (if by less than
+#: 30 times it) and whose temperature change per iteration no longer falls (:func:`_falling`) is stagnating too
+_STALL_AT = 30
 #: a point whose first energy solve changes the temperatures by less than _EASY_K [K] (light heating) mixes with
 #: the factor _EASY_BETA instead of _MIXING[0]: its map is contractive, and the lighter damping saves iterations
 _EASY_K = 30.0
@@ -152,7 +166,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         lf = _eyring_log_factor(s, iso.P, iso.H, T, rheology)
     prm = _energy_parameters(s)
     P, H0 = iso.P, iso.H0
-    mixer = _Anderson(depth=6, beta=beta if beta is not None else _MIXING[1] if robust else _MIXING[0])
+    mixer = _Anderson(depth=_DEPTH, beta=beta if beta is not None else _MIXING[1] if robust else _MIXING[0])
     max_outer = 150 if robust else 60
     max_step = 0.15 if robust else 0.5
     prev = (math.inf, math.inf, math.inf)
@@ -164,7 +178,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
     # a warm start is near the solution: the conservative rows from the first iteration on
     dT = math.inf if T_start is None else 0.5 * _SWITCH_K
     conservative = _SCHEME == "advective"  # True once on the final rows
-    final_failed = False
+    final_failed, dT_history = False, []
     for outer in range(1, max_outer + 1):
         factor = np.exp(lf)
         # inexact inner solves: a few chord Newton steps while the temperatures move by more than _SETTLED_K, more
@@ -194,6 +208,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
             return out, T, flow, outer, math.inf, False
         dT_last = dT
         dT = float(np.max(np.abs(T_new - T)))
+        dT_history.append(dT)
         if not robust and _DIVERGE and outer >= 3 and dT > _DIVERGE_K and dT > _DIVERGE * dT_last:
             return out, T, flow, outer, math.inf, False  # diverging: the robust retry instead
         if outer == 1 and not robust and dT < _EASY_K:
@@ -205,11 +220,10 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         dh, d_rise, d_tau = _relative_changes(outputs, prev, lub.eyring_stress)
         prev = outputs
         change = max(dh, d_rise, d_tau)
-        logger.debug(
-            "thermal iteration %d: dh=%.3g drise=%.3g dtau=%.3g (dT=%.3g K), %d Newton steps",
-            outer, dh, d_rise, d_tau, dT, out.iterations,
-        )
-        if not robust and outer >= 20 and change > 30.0 * tol:
+        logger.debug("thermal iteration %d: dh=%.3g drise=%.3g dtau=%.3g (dT=%.3g K), %d Newton steps",
+                     outer, dh, d_rise, d_tau, dT, out.iterations)
+        tol = tol if robust else _default_tolerance(outer, change, tol, dT_history)
+        if tol is None:
             break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
         if change < tol and (out.converged or (dT < _FINAL_DT_K and not final_failed)):
             # the strict pressure solve at the final temperatures; it also decides when the inexact inner solves
@@ -219,6 +233,35 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
                 return final, T, flow, outer, max(change, final.residual), final.converged
             final_failed = True  # tried once for unconverged inner solves; next time only after one converges
     return out, T, flow, outer, change, False
+
+
+def _default_tolerance(outer: int, change: float, tol: float, dT_history: list[float]) -> float | None:
+    """The tolerance of a default-settings iteration ``outer`` whose outputs changed by ``change``, or None where it
+    stagnates: from the 20th iteration with changes above 30 times the tolerance unless the temperature change per
+    iteration halves (:func:`_progressing`; then it carries on, to the robust tolerance, up to _PROGRESS_MAX
+    iterations), or from the _STALL_AT-th with any change above the tolerance unless that change still falls
+    (:func:`_falling`)."""
+    if outer < 20 or change <= tol:
+        return tol
+    if change > 30.0 * tol:
+        return None if outer >= _PROGRESS_MAX or not _progressing(dT_history) else min(tol, _TOL[1])
+    return None if outer >= _STALL_AT and not _falling(dT_history) else tol
+
+
+def _falling(dT_history: list[float]) -> bool:
+    """Whether the temperature change per iteration [K] still falls at all: the median of the last four below 0.8
+    of the median of the four before (a slow linear convergence falls, a flat or flickering history does not)."""
+    if len(dT_history) < 8:
+        return True
+    return float(np.median(dT_history[-4:])) < 0.8 * float(np.median(dT_history[-8:-4]))
+
+
+def _progressing(dT_history: list[float]) -> bool:
+    """Whether the temperature change per iteration [K] has fallen by the factor ``_PROGRESS`` over the last
+    ``_PROGRESS_SPAN`` iterations (a slow but steady convergence, not a stagnation)."""
+    if not _PROGRESS or len(dT_history) <= _PROGRESS_SPAN:
+        return False
+    return dT_history[-1] < _PROGRESS * dT_history[-1 - _PROGRESS_SPAN]
 
 
 def _final_pressure(s: _Setup, T, lf, P, H0: float, max_step: float):
@@ -248,13 +291,14 @@ def _energy_parameters(s: _Setup) -> EnergyParameters:
 
 def _mix(mixer: _Anderson, T, lf, T_new, lf_new, T0: float):
     """The next temperatures [K] and Eyring log factors from Anderson mixing of the state (T - T0)/100 K, lf,
-    within a trust region: at most 40 K change per iteration, temperatures the Roelands law can take, lf <= 0."""
+    within a trust region: at most _TRUST_K (40 K) change per iteration, temperatures the Roelands law can take,
+    lf <= 0."""
     n, nz = T.shape
     state = np.concatenate(((T - T0).ravel() / 100.0, lf.ravel()))
     g_state = np.concatenate(((T_new - T0).ravel() / 100.0, lf_new.ravel()))
     nxt = mixer.step(state, g_state)
     T_mix = T0 + 100.0 * nxt[: n * nz].reshape(n, nz)
-    T = np.clip(np.clip(T_mix, T - 40.0, T + 40.0), T0 - 80.0, T0 + 800.0)
+    T = np.clip(np.clip(T_mix, T - _TRUST_K, T + _TRUST_K), T0 - 80.0, T0 + 800.0)
     return T, np.minimum(nxt[n * nz :].reshape(n, nz), 0.0)
 
 

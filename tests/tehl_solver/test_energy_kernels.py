@@ -121,7 +121,7 @@ def test_reynolds_residual_terms_match_the_formula():
 
 
 def test_a_point_the_robust_pass_leaves_unconverged_gets_the_last_more_damped_pass(monkeypatch):
-    """With the robust mixing spoilt (1.6: over-relaxed), the extreme corner of the gear
+    """With the robust mixing spoilt (1.8: over-relaxed), the extreme corner of the gear
     envelope (p_h ~ 2.8 GPa, sliding 34 m/s) is left to the last pass (mixing 0.2), which converges it to the
     answer of the default settings (within the iteration's tolerance, as in test_warm_batch)."""
     from tehl_solver import Contact, solve
@@ -138,8 +138,84 @@ def test_a_point_the_robust_pass_leaves_unconverged_gets_the_last_more_damped_pa
         return out
 
     monkeypatch.setattr(solve_mod, "_thermal", counted)
-    monkeypatch.setattr(thermal_loop, "_MIXING", (0.5, 1.6))
+    monkeypatch.setattr(thermal_loop, "_MIXING", (0.5, 1.8))
     r = solve(c)
     assert passes[-1] == (thermal_loop._LAST_MIXING, True) and not any(ok for _, ok in passes[:-1])
     assert_allclose(r.h_c, ref.h_c, rtol=1e-3)
     assert_allclose(r.dT_oil_max, ref.dT_oil_max, rtol=1e-3)
+
+
+def test_the_stagnation_rule_lets_a_steadily_converging_heavy_point_finish_its_default_pass(monkeypatch):
+    """A heavy, fast-sliding point (p_h ~ 1.1 GPa, sliding 25 m/s, oil rise ~ 200 K) whose default pass still changes
+    its outputs by more than 30 times the tolerance at the 20th iteration, but whose temperature change per
+    iteration keeps falling, converges in that pass (to the robust tolerance) instead of being handed to the robust
+    retry from the start; its answer is the robust retry's within the iteration's tolerances (today's robust
+    answer: the rule switched off)."""
+    from tehl_solver import Contact, solve
+
+    assert thermal_loop._progressing([8.0, 7.0, 5.0, 4.0, 3.9])
+    assert not thermal_loop._progressing([8.0, 7.0, 5.0, 4.5, 4.1]) and not thermal_loop._progressing([8.0, 3.0])
+    solve_mod = importlib.import_module("tehl_solver.solve")
+    c = Contact(R=0.011443, u_e=21.34, srr=-1.16, w=3.62e5)
+    passes = []
+    inner = solve_mod._thermal
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        passes.append((args[2], out[3], out[5]))
+        return out
+
+    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    r = solve(c)
+    assert len(passes) == 1 and passes[0][0] is False and passes[0][1] > 20 and passes[0][2]
+    monkeypatch.setattr(thermal_loop, "_PROGRESS", 0.0)  # the rule off: the stagnation hands over at iteration 20
+    passes.clear()
+    ref = solve(c)
+    assert [p[0] for p in passes] == [False, True]
+    assert_allclose(r.h_c, ref.h_c, rtol=3e-4)
+    assert_allclose(r.friction, ref.friction, rtol=3e-4)
+    assert_allclose(r.dT_oil_max, ref.dT_oil_max, rtol=3e-4)
+    assert_allclose(r.p_max, ref.p_max, rtol=3e-4)
+
+
+def test_default_tolerance_rules():
+    """The stagnation rules of the default pass on synthetic histories (tolerance 1e-4): before the 20th iteration
+    or once converged nothing happens; above 30x the tolerance a falling temperature change carries on to the
+    robust tolerance (to 45 iterations), a flat one hands over; between 1x and 30x a flat or flickering one hands
+    over from the 30th iteration, a slowly falling one carries on."""
+    rule = thermal_loop._default_tolerance
+    flat, falling = [4.0, 3.0, 5.0, 3.5, 4.0], [8.0, 7.0, 5.0, 4.0, 3.0]
+    assert rule(19, 1.0, 1e-4, flat) == 1e-4 and rule(40, 5e-5, 1e-4, flat) == 1e-4
+    assert rule(25, 5e-3, 1e-4, flat) is None and rule(25, 5e-3, 1e-4, falling) == thermal_loop._TOL[1]
+    assert rule(45, 5e-3, 1e-4, falling) is None
+    flat8, slow8 = [3.3, 4.4, 3.2, 4.5, 3.6, 5.8, 3.6, 4.1], [0.2, 0.16, 0.13, 0.11, 0.09, 0.08, 0.07, 0.06]
+    assert rule(29, 2e-3, 1e-4, flat8) == 1e-4 and rule(30, 2e-3, 1e-4, flat8) is None
+    assert rule(30, 2e-3, 1e-4, slow8) == 1e-4  # falls by ~12 % per iteration: a slow linear convergence
+
+
+def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteration(monkeypatch):
+    """A heavy point (R = 3.1 mm, p_h ~ 2.1 GPa) whose default pass hovers with output changes of 1-30x the
+    tolerance and a flat temperature change of 2-6 K per iteration: it hands over to the robust retry at the 30th
+    iteration instead of running to the 60th; the robust retry starts from the isothermal solution either way, so the
+    answer is the same (to rounding) as with the rule off."""
+    from tehl_solver import Contact, solve
+
+    solve_mod = importlib.import_module("tehl_solver.solve")
+    c = Contact(R=0.0030671547207441873, u_e=1.8907076661382867, srr=0.8633847588065287, w=363128.6310791348)
+    passes = []
+    inner = solve_mod._thermal
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        passes.append((args[2], out[3], out[5]))
+        return out
+
+    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    r = solve(c)
+    assert [(p[0], p[1]) for p in passes[:1]] == [(False, thermal_loop._STALL_AT)] and passes[-1][0] and passes[-1][2]
+    monkeypatch.setattr(thermal_loop, "_STALL_AT", 10**6)  # the rule off: the default pass runs to its 60th iteration
+    passes.clear()
+    ref = solve(c)
+    assert passes[0][:2] == (False, 60) and passes[-1][2]
+    for name in ("h_c", "h_min", "friction", "p_max", "dT_oil_max"):
+        assert_allclose(getattr(r, name), getattr(ref, name), rtol=1e-9)
