@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from doe.progress import steps
-from doe.sweep_runner import run_tasks
 from dynamics.lubrication import OraclePredictor, TabulatedLubrication
 from dynamics.oracle_predictors import BoxedPredictor
 from dynamics.simulate import simulate
+from studies.job_pool import run_tasks
 
 __all__ = ["coupling_check", "write_coupling_check"]
 

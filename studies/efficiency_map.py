@@ -26,11 +26,11 @@ import numpy as np
 import pandas as pd
 
 from doe.progress import steps
-from doe.sweep_runner import run_tasks
 from dynamics.gearbox import load_gearbox
 from dynamics.geometry import cached_geometry
 from dynamics.integrate import InstabilityError
 from dynamics.simulate import simulate
+from studies.job_pool import run_tasks
 
 __all__ = ["EfficiencyMap", "operating_grid", "efficiency_point", "efficiency_map", "plot_efficiency_map",
            "write_efficiency_map", "efficiency_map_markdown", "efficiency_map_report", "efficiency_map_section",

@@ -30,21 +30,26 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from doe.progress import is_quiet
 from dynamics.gearbox import Gearbox, load_gearbox
+from dynamics.kinematics import pairs_of
 from dynamics.kinematics_plots import plot_gearbox_kinematics
 from dynamics.lubrication import OUT_OF_BOX_POLICIES, TabulatedLubrication
 from dynamics.modes import gearbox_modes
+from dynamics.simulate import simulate
 from studies.cases import STUDIES, StudyCases, cases_from_operating, load_study_cases
 from studies.coupling_check import coupling_check, write_coupling_check
 from studies.efficiency_map import efficiency_map_report, shipped_counterpart
 from studies.gearbox_map import gearbox_lubrication_map
 from studies.geometry_summary import format_geometry, geometry_summary
 from studies.html_report import write_html_report
+from studies.job_pool import Job, JobPool, job_pool
 from studies.load_sharing import error_case_markdown, gearbox_error_case
 from studies.lubrication_map import lubrication_map
 from studies.report import main_job_report
-from studies.seed_studies import run_study
+from studies.seed_studies import run_studies
 from studies.stages import StageFolder
 from studies.study_report import worst_out_of_box, write_study
 from studies.surrogate_models import check_models, load_best_surrogates
@@ -137,34 +142,66 @@ def run_main_job(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = _quiet_aware(progress)
-    stages: dict[str, dict] = {}
     t_job = time.perf_counter()
+    with job_pool(settings.workers) as pool:  # one set of workers for every stage (studies.job_pool)
+        stages = _run_stages(gb, out, settings, study_cases, say, pool)
+    stages["models"] = {"ids": stages["table1"]["best_model_ids"], "foreign": stages.pop("_foreign")}
+    report = out / "report.md"
+    report.write_text(main_job_report(gb, out, stages, time.perf_counter() - t_job))
+    say(f"report written to {report}; one self-contained page: {write_html_report(report)}")
+    return MainJobResult(out, report, stages)
 
-    def run_stage(name: str, stage_settings: dict, work: Callable[[Path], dict]) -> dict:
+
+STAGE_ORDER = ("gearbox", "table1", "lubrication_map", "modes", "coupling_check", "studies", "views", "load_sharing",
+               "efficiency_map")
+"""The stages in the order of the report and of ``MainJobResult.stages``."""
+
+
+def run_stage_task(task: dict) -> dict:
+    """A stage that needs no other stage's result, in a worker of the job's pool (module-level): its payload with
+    its wall time."""
+    t0 = time.perf_counter()
+    payload = task["func"](*task["args"])
+    payload["wall_time_s"] = time.perf_counter() - t0
+    return payload
+
+
+def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCases, say, pool: JobPool) -> dict:
+    """Every stage, the independent ones (lubrication map, modes, load sharing) as jobs on the pool's workers
+    beside the coupling check, whose first run is serial in this process."""
+    stages: dict[str, dict] = {}
+
+    def folder(name: str, stage_settings: dict) -> StageFolder | None:
         stage = StageFolder(out, name, gb, stage_settings)
         previous = stage.done()
-        if previous is not None:
-            say(f"[{name}] reused (finished earlier with the same settings)")
-            stages[name] = {**previous, "reused": True}
-            return stages[name]
-        say(f"[{name}] running ...")
-        t0 = time.perf_counter()
-        payload = work(stage.dir)
-        payload["wall_time_s"] = time.perf_counter() - t0
-        stages[name] = {**stage.finish(payload), "reused": False}
-        say(f"[{name}] done in {payload['wall_time_s']:.1f} s")
-        return stages[name]
+        if previous is None:
+            return stage
+        say(f"[{name}] reused (finished earlier with the same settings)")
+        stages[name] = {**previous, "reused": True}
+        return None
+
+    def run_stage(name: str, stage_settings: dict, work: Callable[[Path], dict]) -> None:
+        stage = folder(name, stage_settings)
+        if stage is not None:
+            say(f"[{name}] running ...")
+            t0 = time.perf_counter()
+            payload = work(stage.dir)
+            payload["wall_time_s"] = time.perf_counter() - t0
+            _finish(stage, payload, stages, say)
 
     run_stage("gearbox", {}, lambda d: _stage_gearbox(gb, d))
-    t1 = run_stage(
-        "table1",
-        settings.table1_stage(),
-        lambda d: _stage_table1(gb, d, settings, say),
-    )
-    run_stage("lubrication_map", {}, lambda d: _stage_lubrication_map(gb, d))
-    run_stage("modes", {}, lambda d: _stage_modes(gb, d))
+    run_stage("table1", settings.table1_stage(), lambda d: _stage_table1(gb, d, settings, say))
+    t1 = stages["table1"]
+    background = {}
+    for name, settings_, func in (("lubrication_map", {}, _stage_lubrication_map), ("modes", {}, _stage_modes),
+                                  ("load_sharing", {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)},
+                                   _stage_load_sharing)):
+        stage = folder(name, settings_)
+        if stage is not None:
+            say(f"[{name}] running on a worker ...")
+            background[name] = (stage, pool.submit(run_stage_task, {"func": func, "args": (gb, stage.dir)}))
     predictors = load_best_surrogates(t1, out / "table1")
-    foreign = check_models(predictors, gb, allow_foreign=settings.allow_foreign_models)
+    stages["_foreign"] = check_models(predictors, gb, allow_foreign=settings.allow_foreign_models)
     run_stage(
         "coupling_check",
         {"duration": settings.check_duration, "grid": list(settings.check_grid), "models": t1["best_model_ids"],
@@ -179,15 +216,18 @@ def run_main_job(
     )
     run_stage("views", {"models": t1["best_model_ids"], **ViewsSettings().to_dict()},
               lambda d: run_views(gb, d, out / "table1", predictors, workers=settings.workers))
-    run_stage("load_sharing", {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)}, lambda d: _stage_load_sharing(gb, d))
     run_stage("efficiency_map", {"models": t1["best_model_ids"], **EFFICIENCY_MAP_GRID,
                                  "other": EFFICIENCY_MAP_OTHER_GRID},
               lambda d: _stage_efficiency_map(gb, d, predictors, settings))
-    stages["models"] = {"ids": t1["best_model_ids"], "foreign": foreign}
-    report = out / "report.md"
-    report.write_text(main_job_report(gb, out, stages, time.perf_counter() - t_job))
-    say(f"report written to {report}; one self-contained page: {write_html_report(report)}")
-    return MainJobResult(out, report, stages)
+    for stage, future in background.values():
+        _finish(stage, future.result(), stages, say)
+    return {name: stages[name] for name in (*STAGE_ORDER, "_foreign") if name in stages}
+
+
+def _finish(stage: StageFolder, payload: dict, stages: dict, say) -> None:
+    """Record a stage's payload in its ``stage.json`` and in ``stages``."""
+    stages[stage.name] = {**stage.finish(payload), "reused": False}
+    say(f"[{stage.name}] done in {payload['wall_time_s']:.1f} s")
 
 
 def _quiet_aware(progress: Callable[[str], None] | None) -> Callable[[str], None]:
@@ -204,9 +244,10 @@ def _stage_gearbox(gb, d: Path) -> dict:
 
 
 def _stage_table1(gb, d: Path, settings: MainJobSettings, say) -> dict:
+    warm_up = Job("compile the dynamics kernels", compile_loop, {"gearbox": gb}, priority=2)
     result = build_table1(
         d, n_train=settings.n_train, n_test=settings.n_test, gearbox=gb, workers=settings.workers, progress=True,
-        adaptive=settings.adaptive_settings(),
+        adaptive=settings.adaptive_settings(), extra_jobs=[warm_up],
     )
     say(f"[table1] best families: {result.best}; R2 >= 0.999 for the best of every pair: {result.meets_target}")
     for pair, a in result.adaptive.items():
@@ -229,6 +270,25 @@ def _stage_table1(gb, d: Path, settings: MainJobSettings, say) -> dict:
         "adaptive": {pair: {k: a[k] for k in ("n_points", "stopped", "estimate", "test_r2")}
                      for pair, a in result.adaptive.items()},
     }
+
+
+class _FlatFilm:
+    """A stand-in film model for :func:`compile_loop`: h_c 1 um, friction 3 % of the load per width."""
+
+    def predict(self, X) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return np.column_stack([np.full(len(X), 1e-6), 0.03 * X[:, 3]])
+
+
+def compile_loop(task: dict) -> None:
+    """Compile the dynamics kernels (or load them from numba's cache) in a worker: a 1 ms run dry and one
+    lubricated, results dropped. Run on one worker while the other compiles the oracle's kernels on its first
+    design point, the later stages find both in the cache (``cache=True``) instead of compiling them serially."""
+    gb = task["gearbox"]
+    speed, torque = gb.operating.speed_rpm, gb.operating.torque_nm
+    simulate(gb, speed, torque, duration=1e-3, transient=0.0)
+    lubrication = TabulatedLubrication({p: _FlatFilm() for p in pairs_of(gb)}, name="warm-up", out_of_box="clip")
+    simulate(gb, speed, torque, duration=1e-3, transient=0.0, lubrication=lubrication)
 
 
 def _best_r2(table, best: dict) -> dict:
@@ -335,9 +395,9 @@ def _study_cases(gb, settings: MainJobSettings) -> StudyCases:
 def _stage_studies(gb, d: Path, predictors: dict, settings: MainJobSettings, study_cases: StudyCases, say) -> dict:
     lubrication = TabulatedLubrication(predictors, name="best surrogate per pair", out_of_box=settings.out_of_box)
     files, findings, out_of_box = {}, {}, {}
-    for name in settings.studies:
-        study = run_study(name, gb, lubrication, duration=settings.study_duration, study_cases=study_cases,
-                          workers=settings.workers, show_progress=True)
+    studies = run_studies(settings.studies, gb, lubrication, duration=settings.study_duration,
+                          study_cases=study_cases, workers=settings.workers, show_progress=True)
+    for name, study in studies.items():
         paths = write_study(study, d / name)
         files[name] = {k: str(v) for k, v in paths.items()}
         findings[name] = study.findings

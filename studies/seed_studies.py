@@ -27,13 +27,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from doe.progress import steps
-from doe.sweep_runner import run_tasks
 from dynamics.gearbox import with_values
 from dynamics.kinematics import cached_geometry, static_mesh_force
 from dynamics.simulate import SENSORS, SimulationResult, simulate
 from studies.cases import STUDIES, Case, StudyCases, cases_from_operating
+from studies.job_pool import run_tasks
 
-__all__ = ["StudyResult", "run_study", "simulate_task", "tip_relief_design"]
+__all__ = ["StudyResult", "run_studies", "run_study", "simulate_task", "tip_relief_design"]
 
 FIGURE_PAIRS = ("sun-planet", "planet-ring")  # the seed shows these two (planet-planet behaves as sun-planet)
 
@@ -116,44 +116,93 @@ def run_study(
     show_progress : bool
         Show N of M runs with an ETA (:func:`doe.progress.steps`).
     """
-    if name not in STUDIES:
-        raise ValueError(f"study must be one of {', '.join(STUDIES)}, {name!r} was given")
-    study_cases = cases_from_operating(gearbox) if study_cases is None else study_cases
-    cases = study_cases.of(name) if cases is None else cases
-    relief_gearbox, relief = (None, {})
-    if name == "modification":
-        relief_gearbox, relief = tip_relief_design(gearbox, study_cases.relief_design_torque_nm)
-    tasks, labels = [], []
-    for case in cases:
+    plan = _StudyPlan.of(name, gearbox, lubrication, duration, transient, cases, study_cases)
+    with steps(len(plan.tasks), f"study {name}", show=show_progress, unit="run") as bar:
+        def done(i):
+            bar.update(1, f"{plan.labels[i][0]}, {plan.labels[i][1]}")
+            if progress is not None:
+                progress(f"{name}: {plan.labels[i][0]}, {plan.labels[i][1]}")
+
+        results = run_tasks(simulate_task, plan.tasks, workers=workers, scheduler=scheduler, on_done=done)
+    return plan.result(results)
+
+
+@dataclass
+class _StudyPlan:
+    """The runs of one study (tasks for :func:`simulate_task`, each with its case and lubrication label) and how
+    they become a :class:`StudyResult`."""
+
+    name: str
+    cases: list
+    tasks: list
+    labels: list
+    settings: dict
+
+    @classmethod
+    def of(cls, name, gearbox, lubrication, duration, transient, cases, study_cases) -> _StudyPlan:
+        if name not in STUDIES:
+            raise ValueError(f"study must be one of {', '.join(STUDIES)}, {name!r} was given")
+        study_cases = cases_from_operating(gearbox) if study_cases is None else study_cases
+        cases = study_cases.of(name) if cases is None else cases
+        relief_gearbox, relief = (None, {})
+        if name == "modification":
+            relief_gearbox, relief = tip_relief_design(gearbox, study_cases.relief_design_torque_nm)
         variants = [("dry", None), ("TEHL", lubrication)]
         if hasattr(lubrication, "variant"):  # the film's own share: the same lubricated run without the film
             variants.append(("TEHL, no film", lubrication.variant(film=False, film_stiffness=False)))
-        for lub_label, lub in variants:
-            tasks.append({"gearbox": relief_gearbox if case.tip_relief else gearbox, "speed_rpm": case.speed_rpm,
-                          "torque_nm": case.torque_nm, "duration": duration, "transient": transient,
-                          "lubrication": lub})
-            labels.append((case.label, lub_label))
-    with steps(len(tasks), f"study {name}", show=show_progress, unit="run") as bar:
-        def done(i):
-            bar.update(1, f"{labels[i][0]}, {labels[i][1]}")
-            if progress is not None:
-                progress(f"{name}: {labels[i][0]}, {labels[i][1]}")
+        tasks, labels = [], []
+        for case in cases:
+            for lub_label, lub in variants:
+                tasks.append({"gearbox": relief_gearbox if case.tip_relief else gearbox, "speed_rpm": case.speed_rpm,
+                              "torque_nm": case.torque_nm, "duration": duration, "transient": transient,
+                              "lubrication": lub})
+                labels.append((case.label, lub_label))
+        settings = {"duration_s": duration, "transient_s": transient,
+                    "lubrication": getattr(lubrication, "name", type(lubrication).__name__),
+                    "cases_source": study_cases.source, "cases_adjusted": list(study_cases.adjusted), **relief}
+        return cls(name, cases, tasks, labels, settings)
 
-        results = run_tasks(simulate_task, tasks, workers=workers, scheduler=scheduler, on_done=done)
-    histories = dict(zip(labels, results, strict=True))
-    rows = []
-    for case in cases:
-        rows.extend(_case_rows(case, {lub: r for (label, lub), r in histories.items() if label == case.label}))
-    findings = _findings(name, rows, cases)
-    settings = {
-        "duration_s": duration,
-        "transient_s": transient,
-        "lubrication": getattr(lubrication, "name", type(lubrication).__name__),
-        "cases_source": study_cases.source,
-        "cases_adjusted": list(study_cases.adjusted),
-    }
-    settings.update(relief)
-    return StudyResult(name, rows, findings, histories, settings)
+    def keys(self) -> list[tuple]:
+        """What makes two runs the same run: gearbox, operating point, windows and lubrication label (the
+        lubrication models of one :func:`run_studies` call are the same objects in every study)."""
+        return [(t["gearbox"].content_hash(), t["speed_rpm"], t["torque_nm"], t["duration"], t["transient"], lub)
+                for t, (_, lub) in zip(self.tasks, self.labels, strict=True)]
+
+    def result(self, results: list) -> StudyResult:
+        histories = dict(zip(self.labels, results, strict=True))
+        rows = []
+        for case in self.cases:
+            rows.extend(_case_rows(case, {lub: r for (label, lub), r in histories.items() if label == case.label}))
+        return StudyResult(self.name, rows, _findings(self.name, rows, self.cases), histories, dict(self.settings))
+
+
+def run_studies(names, gearbox, lubrication, *, duration: float = 0.05, transient: float = 0.08,
+                study_cases: StudyCases | None = None, workers: int | None = 1, scheduler: str | None = None,
+                show_progress: bool = False) -> dict[str, StudyResult]:
+    """Several studies (:func:`run_study` each) as one map of their runs: a run that two studies share (the
+    nominal point is a case of the speed, torque, modification and vibration studies) is made once, and no
+    worker waits for the end of one study before the next starts. Every run is the same function of its task,
+    so each study's result is the one :func:`run_study` gives. Returns ``{name: StudyResult}`` in the order of
+    ``names``."""
+    study_cases = cases_from_operating(gearbox) if study_cases is None else study_cases
+    plans = [_StudyPlan.of(n, gearbox, lubrication, duration, transient, None, study_cases) for n in names]
+    unique, tasks, where = {}, [], []
+    for plan in plans:
+        for key, task in zip(plan.keys(), plan.tasks, strict=True):
+            if key not in unique:
+                unique[key] = len(tasks)
+                tasks.append(task)
+            where.append(unique[key])
+    labels = [f"{plan.name}: {c}, {lub}" for plan in plans for c, lub in plan.labels]
+    first = {i: labels[where.index(i)] for i in range(len(tasks))}
+    with steps(len(tasks), "studies", show=show_progress, unit="run") as bar:
+        results = run_tasks(simulate_task, tasks, workers=workers, scheduler=scheduler,
+                            on_done=lambda i: bar.update(1, first[i]))
+    out, k = {}, 0
+    for plan in plans:
+        out[plan.name] = plan.result([results[where[k + j]] for j in range(len(plan.tasks))])
+        k += len(plan.tasks)
+    return out
 
 
 def _mesh_stats(result: SimulationResult, pair: str) -> dict:

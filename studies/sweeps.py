@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from doe.progress import steps
-from doe.sweep_runner import run_tasks
 from dynamics.campbell import campbell, plot_campbell
 from dynamics.integrate import InstabilityError
 from dynamics.results import spectrum
 from dynamics.simulate import simulate
+from studies.job_pool import run_tasks
 
 __all__ = ["SpeedSweep", "sweep_point", "speed_sweep", "resonance_peaks", "check_peaks", "plot_waterfall",
            "write_sweep", "campbell_report", "sweep_report"]

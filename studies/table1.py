@@ -24,10 +24,10 @@ outputs, which is why NRMSE is reported beside the physical RMSE.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
-import sys
 import time
 import warnings
 from collections.abc import Sequence
@@ -42,10 +42,10 @@ from doe.identity import dataset_identity
 from doe.progress import steps
 from doe.sample import sample_dataset
 from doe.space import operating_points_space
-from doe.sweep_runner import run_tasks
 from dynamics.gearbox import load_gearbox
 from dynamics.kinematics import pairs_of
 from studies.cases import cases_from_operating
+from studies.job_pool import Job, active_pool, job_pool, run_jobs
 from studies.learning_curves import table1_curves, write_learning_curves
 from studies.parity import parity_plot, residual_plot
 from surrogates.adaptive import AdaptiveSettings, adaptive_sample
@@ -361,7 +361,7 @@ def residual_files(paper: Table1Setting, out: Path, family: str = "rsm") -> dict
 def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, workers: int | None = None,
                  progress: bool = False, families: Sequence[str] = TABLE1_FAMILIES,
                  params: dict[str, dict] | None = None, oracle=None, adaptive: AdaptiveSettings | None = None,
-                 curves: bool = True, paper_setting: bool = True) -> Table1Result:
+                 curves: bool = True, paper_setting: bool = True, extra_jobs: Sequence[Job] = ()) -> Table1Result:
     """Build the Table 1 report.
 
     Parameters
@@ -394,6 +394,9 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
         Also score every family in the seed's own setting (:func:`paper_spaces`: the quasi-static ranges of
         its studies, sampled linearly), on its own designs in ``<out_dir>/datasets/paper``, its models in
         ``<out_dir>/registry_paper.parquet``.
+    extra_jobs : sequence of studies.job_pool.Job
+        Other jobs for the same workers, run beside the designs and fits (results dropped; the main job
+        compiles the dynamics kernels so).
 
     Returns
     -------
@@ -410,9 +413,14 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
     out.mkdir(parents=True, exist_ok=True)
     gb, pairs = _pairs(gearbox)
     run = _Run(out, gb, workers, progress, oracle, tuple(families), params, out / "registry.parquet")
-    dynamic = _score_setting(run, pairs, _Setting("dynamic", int(n_train), int(n_test), adaptive=adaptive,
-                                                   curves=curves))
-    paper = _score_paper(run, pairs, int(n_train), int(n_test)) if paper_setting else None
+    dyn = _Setting("dynamic", int(n_train), int(n_test), adaptive=adaptive, curves=curves)
+    setups, paper_st = [dyn], None
+    if paper_setting:
+        paper_st, points, paper_skipped = _paper_setting(run, pairs, int(n_train), int(n_test))
+        setups.append(paper_st)
+    work = _sample_and_fit(run, pairs, setups, extra_jobs)
+    dynamic = _score_setting(run, pairs, dyn, work["dynamic"])
+    paper = None if paper_st is None else _score_paper(run, pairs, paper_st, points, paper_skipped, work["paper"])
     settings = {"n_train": int(n_train), "n_test": int(n_test), "train_seed": TRAIN_SEED, "test_seed": TEST_SEED,
                 "families": list(families), "skipped_families": skipped, "gearbox_hash": gb.content_hash(),
                 "pairs": list(pairs), "adaptive": None if adaptive is None else adaptive.to_dict()}
@@ -447,6 +455,7 @@ class _Setting:
     folder: str = ""
     adaptive: AdaptiveSettings | None = None
     curves: bool = False
+    families: tuple | None = None  #: the families of this setting (None: the run's)
 
     @property
     def prefix(self) -> str:
@@ -475,15 +484,20 @@ class Table1Setting:
     tests: dict = field(default_factory=dict)  #: pair -> (X_test, Y_test, {family: predictions})
 
 
-def _score_paper(run: _Run, pairs, n_train: int, n_test: int) -> Table1Setting:
-    """The paper's own setting: its boxes, designs, scores and residual plot; its models go to a registry of
-    their own, so the loop's registry (and what reads its last model of a family) stays as it was."""
+def _paper_setting(run: _Run, pairs, n_train: int, n_test: int) -> tuple[_Setting, list, dict]:
+    """The paper's own setting (its boxes per pair), its operating points and the families it cannot fit."""
     families, skipped = feasible_families(run.families, n_train)
     spaces, points = paper_spaces(run.gearbox, pairs)
-    paper = _score_setting(run._replace(families=tuple(families), registry=run.out / "registry_paper.parquet"),
-                           pairs, _Setting("paper", n_train, n_test, spaces=spaces, folder="paper"))
+    return _Setting("paper", n_train, n_test, spaces=spaces, folder="paper", families=tuple(families)), points, skipped
+
+
+def _score_paper(run: _Run, pairs, st: _Setting, points: list, skipped: dict, work: dict) -> Table1Setting:
+    """The paper's own setting: its scores and residual plot; its models go to a registry of their own, so the
+    loop's registry (and what reads its last model of a family) stays as it was."""
+    paper = _score_setting(run._replace(families=st.families, registry=run.out / "registry_paper.parquet"),
+                           pairs, st, work)
     paper.settings.update(registry="registry_paper.parquet", operating_points=[list(op) for op in points],
-                          skipped_families=skipped, spaces={p: sp.to_dict() for p, sp in spaces.items()})
+                          skipped_families=skipped, spaces={p: sp.to_dict() for p, sp in st.spaces.items()})
     paper.files.update(residual_files(paper, run.out))
     return paper
 
@@ -502,16 +516,14 @@ def paper_spaces(gb, pairs) -> tuple[dict, list]:
     return {pair: operating_points_space(gb, pair, points) for pair in pairs}, points
 
 
-def _score_setting(run: _Run, pairs, st: _Setting) -> Table1Setting:
-    """Sample, fit, score and register every family on every pair of one setting; write its parity plots."""
-    rows, best, best_ids, files, datasets, summary, curve_rows, tests = [], {}, {}, {}, {}, {}, [], {}
-    designs = {pair: _pair_datasets(run, pair, st, datasets) for pair in pairs}
-    fitted = _fit_pairs([{"pair": pair, "train": designs[pair][0], "test": designs[pair][1],
-                          "families": list(run.families), "params": run.params, "curves": st.curves}
-                         for pair in pairs], run.workers, run.progress)
+def _score_setting(run: _Run, pairs, st: _Setting, work: dict) -> Table1Setting:
+    """Register and score every family on every pair of one setting from its designs and fits (``work``, from
+    :func:`_sample_and_fit`); write its parity plots."""
+    rows, best, best_ids, files, summary, curve_rows, tests = [], {}, {}, {}, {}, [], {}
+    datasets = work["datasets"]
     for pair in pairs:
-        train, test, ad = designs[pair]
-        cmp, curve = fitted[pair]
+        train, test, ad = work["designs"][pair]
+        cmp, curve = work["fitted"][pair]
         table, predictions = _score_pair(run, pair, train, test, cmp)
         if ad is not None:
             summary[pair] = _adaptive_summary(ad, table)
@@ -538,29 +550,97 @@ COLUMNS = ["pair", "paper_r2", "paper_rmse", "family", "output", "r2", "rmse", "
 """The columns of a Table 1 row, in order."""
 
 
-def _pair_datasets(run: _Run, pair: str, st: _Setting, datasets: dict):
-    """The training and test datasets of a pair in one setting (sampled, resumed or reused), recorded in
-    ``datasets`` and checked; the adaptive result (or None)."""
+def sample_design(task: dict):
+    """One design of Table 1, sampled serially, resumed or reused (module-level, for the job's workers):
+    ``(dataset, reused)`` (:func:`_dataset`)."""
+    return _dataset(task["pair"], task["n"], task["seed"], task["path"], task["gearbox"], 1, task["progress"],
+                    task["oracle"], task["space"])
+
+
+def _design_jobs(run: _Run, pair: str, st: _Setting, serial: bool) -> list[Job]:
+    """The sampling jobs of a pair's training design (none when it is adaptive: made beforehand) and test design
+    in one setting; the per-point progress is shown only when they run in this process."""
     folder = run.out / "datasets" / st.folder
     space = None if st.spaces is None else st.spaces[pair]
-    ad = None
-    if st.adaptive is None:
-        train, reused_tr = _dataset(pair, st.n_train, TRAIN_SEED,
-                                    folder / f"{pair}-train-n{st.n_train}-seed{TRAIN_SEED}.parquet",
-                                    run.gearbox, run.workers, run.progress, run.oracle, space)
-    else:
-        ad, reused_tr = _adaptive_dataset(pair, st.adaptive, run.out, run.gearbox, run.workers, run.progress,
-                                          run.oracle)
-        train = ad.dataset
-    test, reused_te = _dataset(pair, st.n_test, TEST_SEED, folder / f"{pair}-test-n{st.n_test}-seed{TEST_SEED}.parquet",
-                               run.gearbox, run.workers, run.progress, run.oracle, space)
+    common = {"pair": pair, "gearbox": run.gearbox, "oracle": run.oracle, "space": space,
+              "progress": run.progress and serial}
+    names = (("train", st.n_train, TRAIN_SEED), ("test", st.n_test, TEST_SEED))
+    return [Job(f"{st.name}/{pair}/{name}", sample_design,
+                {**common, "n": n, "seed": seed, "path": folder / f"{pair}-{name}-n{n}-seed{seed}.parquet"})
+            for name, n, seed in names if not (name == "train" and st.adaptive is not None)]
+
+
+def _adaptive_train(run: _Run, pair: str, st: _Setting):
+    """The adaptive training design of a pair (sampled in this process with its own workers), as a job result."""
+    ad, reused = _adaptive_dataset(pair, st.adaptive, run.out, run.gearbox, run.workers, run.progress, run.oracle)
+    return ad.dataset, reused, ad
+
+
+def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Sequence[Job] = ()) -> dict:
+    """Every design and fit of Table 1's settings as one graph of jobs on the job's workers
+    (:func:`studies.job_pool.run_jobs`): a pair's fits start as soon as its two designs are done, before the next
+    designs, so that no core waits for the slowest task of a step. Each design and fit is the same function of
+    its inputs wherever it runs (seeded fits on one thread), so the datasets and scores do not depend on it.
+
+    ``extra_jobs`` run on the same workers (their results are dropped), e.g. compiling the kernels of a later
+    step on one worker while the other compiles the oracle's. Returns ``{setting: {"designs": {pair: (train,
+    test, adaptive)}, "fitted": {pair: (comparison, curve)}, "datasets": records}}``."""
+    work = {st.name: {"designs": {}, "fitted": {}, "datasets": {}} for st in setups}
+    by_name = {st.name: st for st in setups}
+    found: dict[str, tuple] = {}
+    for st in setups:  # adaptive designs choose their points from their own fits: sequential, beforehand
+        if st.adaptive is not None:
+            for pair in pairs:
+                found[f"{st.name}/{pair}/train"] = _adaptive_train(run, pair, st)
+    with _pool(run.workers) as pool:
+        jobs = [job for st in setups for pair in pairs for job in _design_jobs(run, pair, st, not pool.parallel)]
+        n_fits = len(setups) * len(pairs)
+        with steps(len(jobs) + n_fits, "table1 designs and fits", show=run.progress, unit="task") as bar:
+            def done(key: str, result) -> list[Job]:
+                if key in extra:
+                    return []
+                bar.update(1, key)
+                name, pair, what = key.split("/")
+                if what == "fit":
+                    work[name]["fitted"][pair] = (result["comparison"], result["curve"])
+                    return []
+                found[key] = result
+                return _fit_job(run, by_name[name], pair, found, work[name]["datasets"])
+
+            for key in list(found):  # adaptive training designs finished above
+                name, pair, _ = key.split("/")
+                jobs += _fit_job(run, by_name[name], pair, found, work[name]["datasets"])
+            extra = {job.key for job in extra_jobs}
+            run_jobs(pool, [*extra_jobs, *jobs], done)
+    for st in setups:
+        for pair in pairs:
+            train, test = found[f"{st.name}/{pair}/train"], found[f"{st.name}/{pair}/test"]
+            work[st.name]["designs"][pair] = (train[0], test[0], train[2] if len(train) > 2 else None)
+    return work
+
+
+def _pool(workers):
+    """The active job pool (:func:`studies.job_pool.job_pool`), or one of this call's own."""
+    pool = active_pool()
+    return contextlib.nullcontext(pool) if pool is not None else job_pool(workers)
+
+
+def _fit_job(run: _Run, st: _Setting, pair: str, found: dict, datasets: dict) -> list[Job]:
+    """The fit job of a pair once both its designs are in ``found`` (recorded in ``datasets`` and checked)."""
+    keys = [f"{st.name}/{pair}/{name}" for name in ("train", "test")]
+    if not all(k in found for k in keys):
+        return []
+    (train, reused_tr, *_), (test, reused_te) = (found[k] for k in keys)
     if train.content_hash == test.content_hash:
         raise ValueError(f"{pair}: the test dataset is identical to the training dataset")
     for name, ds, reused in (("train", train, reused_tr), ("test", test, reused_te)):
         datasets[f"{pair}/{name}"] = {"path": _relative(ds.path, run.out), "n_rows": int(len(ds.frame)),
                                      "n_ok": ds.n_ok, "content_hash": ds.content_hash, "reused": reused}
         _check_enough_solves(pair, name, ds)
-    return train, test, ad
+    families = list(run.families if st.families is None else st.families)
+    task = {"pair": pair, "train": train, "test": test, "families": families, "params": run.params,
+            "curves": st.curves}
+    return [Job(f"{st.name}/{pair}/fit", fit_pair, task, priority=1)]
 
 
 def _score_pair(run: _Run, pair: str, train, test, cmp):
@@ -648,18 +728,6 @@ def fit_pair(task: dict) -> dict:
     if task["curves"]:
         curve = table1_curves(pair, train, test, families, cmp.table.assign(pair=pair), box=box, params=params)
     return {"comparison": cmp, "curve": curve}
-
-
-def _fit_pairs(tasks: list[dict], workers: int | None, progress: bool) -> dict:
-    """:func:`fit_pair` of every pair, on ``workers`` local processes (one per pair at most; the fits are seeded
-    and single-threaded, so the results do not depend on it), with N of M pairs shown when ``progress``."""
-    n = max(1, min(os.cpu_count() or 1 if workers is None else int(workers), len(tasks)))
-    # torch's thread pool does not survive a fork: spawn once this process has trained a network
-    start = "spawn" if "torch" in sys.modules else "auto"
-    with steps(len(tasks), "table1 fits", show=progress, unit="pair") as bar:
-        results = run_tasks(fit_pair, tasks, workers=n, start_method=start,
-                            on_done=lambda i: bar.update(1, tasks[i]["pair"]))
-    return {t["pair"]: (r["comparison"], r["curve"]) for t, r in zip(tasks, results, strict=True)}
 
 
 def _relative(path: Path, holder: Path) -> str:

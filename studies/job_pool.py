@@ -1,0 +1,175 @@
+"""One set of worker processes for the whole main job, and a small scheduler of dependent tasks on it.
+
+Every parallel stage of the main job maps a module-level function over tasks (:func:`doe.sweep_runner.run_tasks`).
+Run one after the other, each map starts its own processes, and each new process loads the compiled kernels
+(numba's cache) again before its first task; the second core waits at the end of every map for the last task of
+the first. :class:`JobPool` keeps one set of worker processes for the job (started once, each loading the kernels
+once), :func:`run_tasks` is ``run_tasks`` on it while a pool is active (:func:`job_pool`), and :func:`run_jobs`
+runs a graph of tasks (a fit after the two designs it needs) on it, so that no core waits at a barrier between
+steps that do not depend on each other.
+
+The workers are the DOE runner's (:func:`doe.workers.init_worker`: one BLAS thread per process, forked where
+:func:`doe.workers.resolve_start_method` allows it), and every task is the same function of its inputs wherever
+it runs, so the results do not depend on the pool: the same bytes as the stage maps of their own.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+
+from doe import sweep_runner
+from doe.workers import init_worker, one_thread, resolve_start_method
+
+__all__ = ["Job", "JobPool", "active_pool", "job_pool", "run_jobs", "run_tasks"]
+
+_ACTIVE: JobPool | None = None
+
+
+def _worker_count(workers: int | None) -> int:
+    if workers is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1, {workers!r} was given")
+    return workers
+
+
+class JobPool:
+    """Worker processes shared by the steps of one job (``workers`` = 1: every task runs in this process).
+
+    Parameters
+    ----------
+    workers : int or None
+        Worker processes (None: every core).
+    """
+
+    def __init__(self, workers: int | None = None):
+        self.workers = _worker_count(workers)
+        self.pid = os.getpid()
+        self._executor = None
+        if self.workers > 1:
+            # torch's thread pool does not survive a fork: spawn when this process has loaded it already
+            method = "spawn" if "torch" in sys.modules else resolve_start_method("auto")
+            self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context(method),
+                                                 initializer=init_worker)
+
+    @property
+    def parallel(self) -> bool:
+        """Whether the tasks run in worker processes (False: in this process, one after the other)."""
+        return self._executor is not None
+
+    def submit(self, func: Callable, task) -> Future:
+        """``func(task)`` on a worker (a finished future when the pool is serial)."""
+        if self._executor is not None:
+            return self._executor.submit(func, task)
+        future: Future = Future()
+        try:
+            with one_thread():
+                future.set_result(func(task))
+        except Exception as exc:  # noqa: BLE001 - handed to the caller through the future, as a worker would
+            future.set_exception(exc)
+        return future
+
+    def map(self, func: Callable, tasks: Sequence, on_done: Callable[[int], None] | None = None) -> list:
+        """``[func(task) for task in tasks]`` on the workers, in task order; ``on_done(i)`` as each finishes."""
+        done = on_done or (lambda i: None)
+        futures = {self.submit(func, task): i for i, task in enumerate(tasks)}
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in sorted(finished, key=futures.get):
+                f.result()  # a task's error is raised here, as soon as it happens
+                done(futures[f])
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        """Stop the workers (tasks not started are cancelled)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+
+def active_pool() -> JobPool | None:
+    """The pool of the job running in this process (None outside :func:`job_pool`, and in its workers)."""
+    pool = _ACTIVE
+    return pool if pool is not None and pool.pid == os.getpid() else None
+
+
+@contextlib.contextmanager
+def job_pool(workers: int | None = None):
+    """Make a :class:`JobPool` the active one for the block (stops its workers at the end)."""
+    global _ACTIVE
+    previous, pool = _ACTIVE, JobPool(workers)
+    _ACTIVE = pool
+    try:
+        yield pool
+    finally:
+        _ACTIVE = previous
+        pool.close()
+
+
+def run_tasks(func: Callable, tasks: Sequence[Mapping], *, workers: int | None = 1, scheduler: str | None = None,
+              start_method: str = "auto", on_done: Callable[[int], None] | None = None) -> list:
+    """:func:`doe.sweep_runner.run_tasks`, on the active job pool when the call asks for local workers (``workers``
+    None or the pool's count) and the pool has several: the same results, without starting processes."""
+    pool = active_pool()
+    tasks = list(tasks)
+    if (pool is not None and pool.parallel and scheduler is None and len(tasks) > 1
+            and (workers is None or workers == pool.workers)):
+        return pool.map(func, tasks, on_done)
+    return sweep_runner.run_tasks(func, tasks, workers=workers, scheduler=scheduler, start_method=start_method,
+                                  on_done=on_done)
+
+
+@dataclass
+class Job:
+    """One task of a graph: ``func(task)`` once the jobs named in ``after`` are done; of the ready jobs the one of
+    highest ``priority`` starts first (then the order of :func:`run_jobs`' list)."""
+
+    key: str
+    func: Callable
+    task: object
+    after: tuple = ()
+    priority: int = 0
+    order: int = field(default=0, compare=False)
+
+
+def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object], Iterable[Job]] | None = None) -> dict:
+    """Run a graph of jobs on ``pool``, at most one per worker in flight, the highest-priority ready job first.
+
+    ``on_done(key, result)`` is called in this process as each job finishes and may return new jobs. Returns
+    ``{key: result}``. A job's error is raised as soon as it happens (the jobs in flight are left to finish).
+    """
+    waiting, results, running = {}, {}, {}
+    counter = 0
+
+    def add(new: Iterable[Job]) -> None:
+        nonlocal counter
+        for job in new:
+            if job.key in waiting or job.key in results or job.key in running.values():
+                raise ValueError(f"job {job.key!r} was given twice")
+            job.order, counter = counter, counter + 1
+            waiting[job.key] = job
+
+    add(jobs)
+    while waiting or running:
+        ready = sorted((j for j in waiting.values() if all(a in results for a in j.after)),
+                       key=lambda j: (-j.priority, j.order))
+        for job in ready[:max(0, pool.workers - len(running))] if pool.parallel else ready[:1]:
+            del waiting[job.key]
+            running[pool.submit(job.func, job.task)] = job.key
+        if not running:
+            missing = sorted({a for j in waiting.values() for a in j.after if a not in results})
+            raise ValueError(f"jobs wait for jobs that are not given: {', '.join(missing)}")
+        finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+        for f in sorted(finished, key=lambda f: running[f]):
+            key = running.pop(f)
+            results[key] = f.result()
+            if on_done is not None:
+                add(on_done(key, results[key]) or ())
+    return results
