@@ -57,6 +57,8 @@ class JobPool:
             method = "spawn" if "torch" in sys.modules else resolve_start_method("auto")
             self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context(method),
                                                  initializer=init_worker)
+            # start the workers now, with this process as it is before any stage has loaded torch or plotted
+            self._executor.submit(os.getpid).result()
 
     @property
     def parallel(self) -> bool:
@@ -129,21 +131,26 @@ def run_tasks(func: Callable, tasks: Sequence[Mapping], *, workers: int | None =
 @dataclass
 class Job:
     """One task of a graph: ``func(task)`` once the jobs named in ``after`` are done; of the ready jobs the one of
-    highest ``priority`` starts first (then the order of :func:`run_jobs`' list)."""
+    highest ``priority`` starts first (then the order of :func:`run_jobs`' list). A ``detached`` job fills a
+    worker that has nothing else to do and is not waited for: :func:`run_jobs` returns once the others are done
+    and submits a detached job not started by then; its ``future`` (set when it is submitted) holds its result."""
 
     key: str
     func: Callable
     task: object
     after: tuple = ()
     priority: int = 0
+    detached: bool = False
+    future: Future | None = field(default=None, compare=False, repr=False)
     order: int = field(default=0, compare=False)
 
 
 def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object], Iterable[Job]] | None = None) -> dict:
     """Run a graph of jobs on ``pool``, at most one per worker in flight, the highest-priority ready job first.
 
-    ``on_done(key, result)`` is called in this process as each job finishes and may return new jobs. Returns
-    ``{key: result}``. A job's error is raised as soon as it happens (the jobs in flight are left to finish).
+    ``on_done(key, result)`` is called in this process as each job that is not detached finishes and may return
+    new jobs. Returns ``{key: result}`` of those jobs. A job's error is raised as soon as it happens (the jobs in
+    flight are left to finish).
     """
     waiting, results, running = {}, {}, {}
     counter = 0
@@ -151,25 +158,31 @@ def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object]
     def add(new: Iterable[Job]) -> None:
         nonlocal counter
         for job in new:
-            if job.key in waiting or job.key in results or job.key in running.values():
+            if job.key in waiting or job.key in results or job.key in {j.key for j in running.values()}:
                 raise ValueError(f"job {job.key!r} was given twice")
             job.order, counter = counter, counter + 1
             waiting[job.key] = job
 
+    def owed() -> bool:
+        return any(not j.detached for j in (*waiting.values(), *running.values()))
+
     add(jobs)
-    while waiting or running:
+    while owed():
         ready = sorted((j for j in waiting.values() if all(a in results for a in j.after)),
                        key=lambda j: (-j.priority, j.order))
         for job in ready[:max(0, pool.workers - len(running))] if pool.parallel else ready[:1]:
             del waiting[job.key]
-            running[pool.submit(job.func, job.task)] = job.key
+            job.future = pool.submit(job.func, job.task)
+            running[job.future] = job
         if not running:
             missing = sorted({a for j in waiting.values() for a in j.after if a not in results})
             raise ValueError(f"jobs wait for jobs that are not given: {', '.join(missing)}")
         finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-        for f in sorted(finished, key=lambda f: running[f]):
-            key = running.pop(f)
-            results[key] = f.result()
-            if on_done is not None:
-                add(on_done(key, results[key]) or ())
+        for f in sorted(finished, key=lambda f: running[f].order):
+            job = running.pop(f)
+            if not job.detached:
+                results[job.key] = f.result()
+                add(on_done(job.key, results[job.key]) or () if on_done is not None else ())
+    for job in waiting.values():  # detached jobs that found no idle worker: on the pool's queue
+        job.future = pool.submit(job.func, job.task)
     return results

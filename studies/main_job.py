@@ -158,17 +158,19 @@ STAGE_ORDER = ("gearbox", "table1", "lubrication_map", "modes", "coupling_check"
 
 
 def run_stage_task(task: dict) -> dict:
-    """A stage that needs no other stage's result, in a worker of the job's pool (module-level): its payload with
-    its wall time."""
+    """A stage that needs no other stage's result, in a worker of the job's pool (module-level): it runs
+    ``task["func"](*task["args"])`` and writes the stage's ``stage.json`` (``task["stage"]``, a
+    :class:`StageFolder`) with the payload and its wall time; returns the marker's content."""
     t0 = time.perf_counter()
     payload = task["func"](*task["args"])
     payload["wall_time_s"] = time.perf_counter() - t0
-    return payload
+    return task["stage"].finish(payload)
 
 
 def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCases, say, pool: JobPool) -> dict:
-    """Every stage, the independent ones (lubrication map, modes, load sharing) as jobs on the pool's workers
-    beside the coupling check, whose first run is serial in this process."""
+    """Every stage; the independent ones (lubrication map, modes, load sharing) as detached jobs on the pool's
+    workers (:class:`studies.job_pool.Job`): started by Table 1's graph where a worker would wait for the last
+    fits, else beside the coupling check, whose first run is serial in this process."""
     stages: dict[str, dict] = {}
 
     def folder(name: str, stage_settings: dict) -> StageFolder | None:
@@ -187,19 +189,22 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
             t0 = time.perf_counter()
             payload = work(stage.dir)
             payload["wall_time_s"] = time.perf_counter() - t0
-            _finish(stage, payload, stages, say)
+            stages[name] = {**stage.finish(payload), "reused": False}
+            say(f"[{name}] done in {payload['wall_time_s']:.1f} s")
 
     run_stage("gearbox", {}, lambda d: _stage_gearbox(gb, d))
-    run_stage("table1", settings.table1_stage(), lambda d: _stage_table1(gb, d, settings, say))
-    t1 = stages["table1"]
-    background = {}
+    side = {}
     for name, settings_, func in (("lubrication_map", {}, _stage_lubrication_map), ("modes", {}, _stage_modes),
                                   ("load_sharing", {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)},
                                    _stage_load_sharing)):
         stage = folder(name, settings_)
         if stage is not None:
-            say(f"[{name}] running on a worker ...")
-            background[name] = (stage, pool.submit(run_stage_task, {"func": func, "args": (gb, stage.dir)}))
+            side[name] = Job(f"stage {name}", run_stage_task, {"stage": stage, "func": func, "args": (gb, stage.dir)},
+                             priority=-1, detached=True)
+    run_stage("table1", settings.table1_stage(), lambda d: _stage_table1(gb, d, settings, say, list(side.values())))
+    t1 = stages["table1"]
+    for job in side.values():  # started by Table 1's graph where a worker had nothing else to do, else now
+        job.future = job.future or pool.submit(job.func, job.task)
     predictors = load_best_surrogates(t1, out / "table1")
     stages["_foreign"] = check_models(predictors, gb, allow_foreign=settings.allow_foreign_models)
     run_stage(
@@ -219,15 +224,11 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
     run_stage("efficiency_map", {"models": t1["best_model_ids"], **EFFICIENCY_MAP_GRID,
                                  "other": EFFICIENCY_MAP_OTHER_GRID},
               lambda d: _stage_efficiency_map(gb, d, predictors, settings))
-    for stage, future in background.values():
-        _finish(stage, future.result(), stages, say)
+    for name, job in side.items():
+        data = job.future.result()
+        stages[name] = {**data, "reused": False}
+        say(f"[{name}] done on a worker in {data['wall_time_s']:.1f} s")
     return {name: stages[name] for name in (*STAGE_ORDER, "_foreign") if name in stages}
-
-
-def _finish(stage: StageFolder, payload: dict, stages: dict, say) -> None:
-    """Record a stage's payload in its ``stage.json`` and in ``stages``."""
-    stages[stage.name] = {**stage.finish(payload), "reused": False}
-    say(f"[{stage.name}] done in {payload['wall_time_s']:.1f} s")
 
 
 def _quiet_aware(progress: Callable[[str], None] | None) -> Callable[[str], None]:
@@ -243,11 +244,13 @@ def _stage_gearbox(gb, d: Path) -> dict:
     return {"files": [str(p) for p in [d / "geometry.txt", d / "geometry.json", *plots]]}
 
 
-def _stage_table1(gb, d: Path, settings: MainJobSettings, say) -> dict:
+def _stage_table1(gb, d: Path, settings: MainJobSettings, say, side_jobs=()) -> dict:
+    """Table 1 (:func:`studies.table1.build_table1`); ``side_jobs`` run on its workers where they would wait,
+    beside a job that compiles the dynamics kernels on one worker while the other compiles the oracle's."""
     warm_up = Job("compile the dynamics kernels", compile_loop, {"gearbox": gb}, priority=2)
     result = build_table1(
         d, n_train=settings.n_train, n_test=settings.n_test, gearbox=gb, workers=settings.workers, progress=True,
-        adaptive=settings.adaptive_settings(), extra_jobs=[warm_up],
+        adaptive=settings.adaptive_settings(), extra_jobs=[warm_up, *side_jobs],
     )
     say(f"[table1] best families: {result.best}; R2 >= 0.999 for the best of every pair: {result.meets_target}")
     for pair, a in result.adaptive.items():

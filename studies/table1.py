@@ -582,9 +582,10 @@ def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Se
     designs, so that no core waits for the slowest task of a step. Each design and fit is the same function of
     its inputs wherever it runs (seeded fits on one thread), so the datasets and scores do not depend on it.
 
-    ``extra_jobs`` run on the same workers (their results are dropped), e.g. compiling the kernels of a later
-    step on one worker while the other compiles the oracle's. Returns ``{setting: {"designs": {pair: (train,
-    test, adaptive)}, "fitted": {pair: (comparison, curve)}, "datasets": records}}``."""
+    ``extra_jobs`` run on the same workers (their results are dropped; a detached one's is in its ``future``),
+    e.g. compiling the kernels of a later step on one worker while the other compiles the oracle's.
+    Returns ``{setting: {"designs": {pair: (train, test, adaptive)}, "fitted": {pair: (comparison, curve)},
+    "datasets": records}}``."""
     work = {st.name: {"designs": {}, "fitted": {}, "datasets": {}} for st in setups}
     by_name = {st.name: st for st in setups}
     found: dict[str, tuple] = {}

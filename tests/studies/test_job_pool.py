@@ -89,3 +89,11 @@ def test_the_studies_in_one_map_give_each_studys_own_result(default_gearbox):
         assert together[name].settings == alone.settings
         for label, res in alone.histories.items():
             assert np.array_equal(together[name].histories[label].mesh_force, res.mesh_force)
+
+
+def test_a_detached_job_is_not_waited_for_and_keeps_its_result_in_its_future():
+    for workers in (1, 2):
+        with job_pool(workers) as pool:
+            side = Job("side", square, {"x": 7}, priority=-1, detached=True)
+            out = run_jobs(pool, [Job("a", square, {"x": 2}), side])
+            assert set(out) == {"a"} and side.future.result()["x"] == 49
