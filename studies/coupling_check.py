@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from doe.progress import steps
+from dynamics.geometry import cached_geometry
 from dynamics.lubrication import OraclePredictor, TabulatedLubrication
 from dynamics.oracle_predictors import BoxedPredictor
 from dynamics.simulate import simulate
-from studies.job_pool import run_tasks
+from studies.job_pool import active_pool, run_tasks
 
 __all__ = ["coupling_check", "write_coupling_check"]
 
@@ -41,19 +42,62 @@ def solve_rows(task: dict) -> np.ndarray:
 
 
 class _MappedOracle:
-    """An :class:`OraclePredictor` whose ``predict`` sends every row to :func:`doe.sweep_runner.run_tasks`."""
+    """An :class:`OraclePredictor` whose ``predict`` sends every row to :func:`studies.job_pool.run_tasks`, or
+    takes it from the rows solved ahead (:meth:`prefetch`) on the job's workers."""
 
     def __init__(self, inner: OraclePredictor, workers, scheduler, bar):
         self.inner, self.workers, self.scheduler, self.bar = inner, workers, scheduler, bar
         self.n_solves = 0
+        self.ahead: dict[bytes, object] = {}  #: row bytes -> future of its solve
+
+    def prefetch(self, X, pool) -> None:
+        """Start the solves of the rows of ``X`` on ``pool``'s workers (one task per row, as :meth:`predict`)."""
+        for row in np.asarray(X, dtype=float):
+            self.ahead.setdefault(row.tobytes(), pool.submit(solve_rows, {"oracle": self.inner, "X": row[None, :]}))
 
     def predict(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=float)
-        tasks = [{"oracle": self.inner, "X": X[i:i + 1]} for i in range(X.shape[0])]
-        rows = run_tasks(solve_rows, tasks, workers=self.workers, scheduler=self.scheduler,
-                         on_done=lambda i: self.bar.update(1))
+        futures = [self.ahead.get(row.tobytes()) for row in X]
+        missing = [i for i, f in enumerate(futures) if f is None]
+        rows = [None if f is None else f.result() for f in futures]
+        self.bar.update(len(X) - len(missing))
+        if missing:
+            tasks = [{"oracle": self.inner, "X": X[i:i + 1]} for i in missing]
+            solved = run_tasks(solve_rows, tasks, workers=self.workers, scheduler=self.scheduler,
+                               on_done=lambda i: self.bar.update(1))
+            for i, r in zip(missing, solved, strict=True):
+                rows[i] = r
         self.n_solves += X.shape[0]
         return np.vstack(rows)
+
+
+class _Recorder:
+    """A stand-in predictor that keeps the rows it is asked for (and answers a finite film and friction)."""
+
+    def __init__(self):
+        self.rows = []
+
+    def predict(self, X) -> np.ndarray:
+        X = np.asarray(X, dtype=float)
+        self.rows.append(X.copy())
+        return np.ones((X.shape[0], 2))
+
+
+def _prefetch(gb, inner: dict, boxes: dict, speed_rpm: float, torque_nm: float, grid) -> None:
+    """Start every table row of the oracle run on the job's workers (when a pool is active), so that they are
+    solved while this process runs the surrogate's run: the rows are those the oracle run's tables will ask for
+    (:meth:`TabulatedLubrication.tabulate` on the same grid and box); a row that is not among them is solved when
+    asked, so the check is the same either way."""
+    pool = active_pool()
+    if pool is None or not pool.parallel or any(o.scheduler is not None for o in inner.values()):
+        return
+    geometry = cached_geometry(gb)
+    for pair, mapped in inner.items():
+        recorder = _Recorder()
+        TabulatedLubrication(BoxedPredictor(recorder, boxes[pair]), n_x=grid[0], n_w=grid[1]).tabulate(
+            gb, geometry, pair, speed_rpm, torque_nm)
+        for X in recorder.rows:
+            mapped.prefetch(X, pool)
 
 
 def coupling_check(
@@ -98,6 +142,7 @@ def coupling_check(
         inner = {pair: _MappedOracle(OraclePredictor.for_gearbox(gb, thermal=True), workers, scheduler, bar)
                  for pair in predictors}
         oracle = {pair: BoxedPredictor(inner[pair], boxes[pair]) for pair in predictors}
+        _prefetch(gb, inner, boxes, speed_rpm, torque_nm, (n_x, n_w))
         return _compare_runs(gb, predictors, oracle, speed_rpm, torque_nm, duration, (n_x, n_w), progress)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import studies.coupling_check as cc
+from studies.job_pool import job_pool
 from tests.studies.test_seed_studies import FilmModel
 
 
@@ -32,3 +33,18 @@ def test_the_oracle_on_workers_gives_the_serial_check(default_gearbox, monkeypat
     assert serial["oracle_solves"] == parallel["oracle_solves"] == 3 * 5 * 3
     assert serial["meshes"] == parallel["meshes"]  # bit for bit
     assert serial["worst_rms_rel_diff"] > 0  # the thicker film does change the forces
+
+
+def test_on_the_job_pool_every_oracle_row_is_solved_ahead_and_the_check_is_the_same(default_gearbox, monkeypatch):
+    monkeypatch.setattr(cc, "OraclePredictor", CheapOracle)
+    kw = {"duration": 0.003, "grid": (5, 3)}
+    models = {p: FilmModel() for p in ("sun-planet", "planet-planet", "planet-ring")}
+    serial = cc.coupling_check(default_gearbox, models, workers=1, **kw)
+
+    def no_misses(*args, **kwargs):
+        raise AssertionError("a table row of the oracle run was not among the rows solved ahead")
+
+    with job_pool(2):
+        monkeypatch.setattr(cc, "run_tasks", no_misses)
+        ahead = cc.coupling_check(default_gearbox, models, workers=2, **kw)
+    assert ahead["oracle_solves"] == 3 * 5 * 3 and ahead["meshes"] == serial["meshes"]  # bit for bit
