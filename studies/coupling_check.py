@@ -49,17 +49,26 @@ class _MappedOracle:
         self.inner, self.workers, self.scheduler, self.bar = inner, workers, scheduler, bar
         self.n_solves = 0
         self.ahead: dict[bytes, object] = {}  #: row bytes -> future of its solve
+        self.started: float | None = None  #: when the first row was sent ahead [s, perf_counter]
+        self.finished: list[float] = []  #: when each row sent ahead was solved [s, perf_counter]
+        self.waited = 0.0  #: time predict spent waiting for rows sent ahead [s]
 
     def prefetch(self, X, pool) -> None:
         """Start the solves of the rows of ``X`` on ``pool``'s workers (one task per row, as :meth:`predict`)."""
+        self.started = self.started or time.perf_counter()
         for row in np.asarray(X, dtype=float):
-            self.ahead.setdefault(row.tobytes(), pool.submit(solve_rows, {"oracle": self.inner, "X": row[None, :]}))
+            if row.tobytes() not in self.ahead:
+                future = pool.submit(solve_rows, {"oracle": self.inner, "X": row[None, :]})
+                future.add_done_callback(lambda f: self.finished.append(time.perf_counter()))
+                self.ahead[row.tobytes()] = future
 
     def predict(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=float)
         futures = [self.ahead.get(row.tobytes()) for row in X]
         missing = [i for i, f in enumerate(futures) if f is None]
+        t0 = time.perf_counter()
         rows = [None if f is None else f.result() for f in futures]
+        self.waited += time.perf_counter() - t0
         self.bar.update(len(X) - len(missing))
         if missing:
             tasks = [{"oracle": self.inner, "X": X[i:i + 1]} for i in missing]
@@ -160,7 +169,7 @@ def _compare_runs(gb, predictors, oracle, speed_rpm, torque_nm, duration, grid, 
     t0 = time.perf_counter()
     lub_o = TabulatedLubrication(oracle, n_x=n_x, n_w=n_w, name="oracle")
     res_o = simulate(gb, speed_rpm, torque_nm, duration=duration, lubrication=lub_o)
-    wall_o = time.perf_counter() - t0
+    wall_o = time.perf_counter() - t0 + _ahead_time([o.inner for o in oracle.values()])
     meshes = {
         name: _mesh_agreement(res_s.mesh_force[:, i], res_o.mesh_force[:, i], res_s.static_mesh_force[i])
         for i, name in enumerate(res_s.mesh_names)
@@ -183,6 +192,17 @@ def _compare_runs(gb, predictors, oracle, speed_rpm, torque_nm, duration, grid, 
         "wall_oracle_s": wall_o,
         "speedup": wall_o / wall_s,
     }
+
+
+def _ahead_time(mapped: list) -> float:
+    """The oracle run's time that the rows solved ahead add to its own: their wall span on the workers (first
+    sent to last solved) less the time the run waited for them [s]; 0 when none were sent ahead. The run's
+    wall time plus this is the time of the run solving its rows itself, as the speed-up compares."""
+    starts = [m.started for m in mapped if m.started is not None]
+    ends = [t for m in mapped for t in m.finished]
+    if not starts or not ends:
+        return 0.0
+    return max(0.0, max(ends) - min(starts) - sum(m.waited for m in mapped))
 
 
 def write_coupling_check(check: dict, d: Path) -> list[Path]:
