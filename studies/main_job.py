@@ -48,7 +48,7 @@ from studies.html_report import write_html_report
 from studies.job_pool import Job, JobPool, job_pool
 from studies.load_sharing import error_case_markdown, gearbox_error_case
 from studies.lubrication_map import lubrication_map
-from studies.report import main_job_report
+from studies.report import STAGES, main_job_report
 from studies.seed_studies import run_studies
 from studies.stages import StageFolder
 from studies.study_report import worst_out_of_box, write_study
@@ -152,9 +152,8 @@ def run_main_job(
     return MainJobResult(out, report, stages)
 
 
-STAGE_ORDER = ("gearbox", "table1", "lubrication_map", "modes", "coupling_check", "studies", "views", "load_sharing",
-               "efficiency_map")
-"""The stages in the order of the report and of ``MainJobResult.stages``."""
+SIDE_STAGES = ("lubrication_map", "modes", "load_sharing")
+"""The stages that need no other stage's result: run on the job's workers beside the others (:func:`_run_stages`)."""
 
 
 def run_stage_task(task: dict) -> dict:
@@ -194,9 +193,8 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
 
     run_stage("gearbox", {}, lambda d: _stage_gearbox(gb, d))
     side = {}
-    for name, settings_, func in (("lubrication_map", {}, _stage_lubrication_map), ("modes", {}, _stage_modes),
-                                  ("load_sharing", {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)},
-                                   _stage_load_sharing)):
+    for name, settings_, func in zip(SIDE_STAGES, ({}, {}, {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)}),
+                                     (_stage_lubrication_map, _stage_modes, _stage_load_sharing), strict=True):
         stage = folder(name, settings_)
         if stage is not None:
             side[name] = Job(f"stage {name}", run_stage_task, {"stage": stage, "func": func, "args": (gb, stage.dir)},
@@ -228,7 +226,7 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
         data = job.future.result()
         stages[name] = {**data, "reused": False}
         say(f"[{name}] done on a worker in {data['wall_time_s']:.1f} s")
-    return {name: stages[name] for name in (*STAGE_ORDER, "_foreign") if name in stages}
+    return {name: stages[name] for name in (*STAGES, "_foreign") if name in stages}  # the report's order
 
 
 def _quiet_aware(progress: Callable[[str], None] | None) -> Callable[[str], None]:
