@@ -170,7 +170,7 @@ def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object]
     while owed():
         ready = sorted((j for j in waiting.values() if all(a in results for a in j.after)),
                        key=lambda j: (-j.priority, j.order))
-        for job in ready[:max(0, pool.workers - len(running))] if pool.parallel else ready[:1]:
+        for job in _to_start(ready, running, pool):
             del waiting[job.key]
             job.future = pool.submit(job.func, job.task)
             running[job.future] = job
@@ -183,6 +183,20 @@ def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object]
             if not job.detached:
                 results[job.key] = f.result()
                 add(on_done(job.key, results[job.key]) or () if on_done is not None else ())
-    for job in waiting.values():  # detached jobs that found no idle worker: on the pool's queue
+    for job in list(waiting.values()):  # detached jobs that found no idle worker: on the pool's queue
         job.future = pool.submit(job.func, job.task)
     return results
+
+
+def _to_start(ready: list, running: dict, pool: JobPool) -> list:
+    """The ready jobs to submit now: one more than the workers (one waits in the queue, so that no worker idles
+    while this process handles a finished job), a detached job only for a worker with nothing to do."""
+    if not pool.parallel:
+        return ready[:1]
+    out, busy = [], len(running)
+    for job in ready:
+        if busy >= pool.workers + (0 if job.detached else 1):
+            continue
+        out.append(job)
+        busy += 1
+    return out

@@ -418,9 +418,14 @@ def build_table1(out_dir, n_train: int = 250, n_test: int = 100, gearbox=None, w
     if paper_setting:
         paper_st, points, paper_skipped = _paper_setting(run, pairs, int(n_train), int(n_test))
         setups.append(paper_st)
-    work = _sample_and_fit(run, pairs, setups, extra_jobs)
-    dynamic = _score_setting(run, pairs, dyn, work["dynamic"])
-    paper = None if paper_st is None else _score_paper(run, pairs, paper_st, points, paper_skipped, work["paper"])
+    scored = {}
+
+    def score(name: str, work: dict) -> None:  # as soon as a setting's fits are done, beside the other's jobs
+        scored[name] = (_score_setting(run, pairs, dyn, work) if name == "dynamic"
+                        else _score_paper(run, pairs, paper_st, points, paper_skipped, work))
+
+    _sample_and_fit(run, pairs, setups, extra_jobs, on_setting=score)
+    dynamic, paper = scored["dynamic"], scored.get("paper")
     settings = {"n_train": int(n_train), "n_test": int(n_test), "train_seed": TRAIN_SEED, "test_seed": TEST_SEED,
                 "families": list(families), "skipped_families": skipped, "gearbox_hash": gb.content_hash(),
                 "pairs": list(pairs), "adaptive": None if adaptive is None else adaptive.to_dict()}
@@ -576,7 +581,8 @@ def _adaptive_train(run: _Run, pair: str, st: _Setting):
     return ad.dataset, reused, ad
 
 
-def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Sequence[Job] = ()) -> dict:
+def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Sequence[Job] = (),
+                    on_setting=None) -> dict:
     """Every design and fit of Table 1's settings as one graph of jobs on the job's workers
     (:func:`studies.job_pool.run_jobs`): a pair's fits start as soon as its two designs are done, before the next
     designs, so that no core waits for the slowest task of a step. Each design and fit is the same function of
@@ -584,8 +590,9 @@ def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Se
 
     ``extra_jobs`` run on the same workers (their results are dropped; a detached one's is in its ``future``),
     e.g. compiling the kernels of a later step on one worker while the other compiles the oracle's.
-    Returns ``{setting: {"designs": {pair: (train, test, adaptive)}, "fitted": {pair: (comparison, curve)},
-    "datasets": records}}``."""
+    ``on_setting(name, work)`` is called in this process as soon as every fit of a setting is done (its scoring
+    and plots go on while the workers run the other setting's jobs). Returns ``{setting: {"designs": {pair:
+    (train, test, adaptive)}, "fitted": {pair: (comparison, curve)}, "datasets": records}}``."""
     work = {st.name: {"designs": {}, "fitted": {}, "datasets": {}} for st in setups}
     by_name = {st.name: st for st in setups}
     found: dict[str, tuple] = {}
@@ -604,6 +611,10 @@ def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Se
                 name, pair, what = key.split("/")
                 if what == "fit":
                     work[name]["fitted"][pair] = (result["comparison"], result["curve"])
+                    if len(work[name]["fitted"]) == len(pairs):
+                        _designs_of(work[name], found, name, pairs)
+                        if on_setting is not None:
+                            on_setting(name, work[name])
                     return []
                 found[key] = result
                 return _fit_job(run, by_name[name], pair, found, work[name]["datasets"])
@@ -613,11 +624,14 @@ def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Se
                 jobs += _fit_job(run, by_name[name], pair, found, work[name]["datasets"])
             extra = {job.key for job in extra_jobs}
             run_jobs(pool, [*extra_jobs, *jobs], done)
-    for st in setups:
-        for pair in pairs:
-            train, test = found[f"{st.name}/{pair}/train"], found[f"{st.name}/{pair}/test"]
-            work[st.name]["designs"][pair] = (train[0], test[0], train[2] if len(train) > 2 else None)
     return work
+
+
+def _designs_of(work: dict, found: dict, name: str, pairs) -> None:
+    """A setting's (train, test, adaptive result or None) per pair, from the finished design jobs."""
+    for pair in pairs:
+        train, test = found[f"{name}/{pair}/train"], found[f"{name}/{pair}/test"]
+        work["designs"][pair] = (train[0], test[0], train[2] if len(train) > 2 else None)
 
 
 def _pool(workers):
