@@ -153,3 +153,20 @@ def test_contact_solve_is_validated_and_recorded_only_for_the_reference(default_
     assert run.settings["contact_solve"] == "newton"
     assert "contact_solve" not in simulate(default_gearbox, 3000.0, 100.0, duration=1e-3, transient=0.0,
                                            lubrication=stand_in).settings
+
+
+@pytest.mark.parametrize("speed, torque", [(3000.0, 100.0), (2000.0, 25.0)])
+def test_whole_runs_of_the_read_equal_the_newton_reference(default_gearbox, stand_in, speed, torque):
+    # 10 ms of the default gearbox from the static state with the stand-in film, the read (default) against the
+    # Newton reference: the runs differ by the reference's stopping tolerance (1e-5 of its bracket per solve)
+    # carried through the dynamics, measured 3.4e-8 and 4.3e-8 of the largest mesh force (peak-to-peak 7.9e-8 and
+    # 5.7e-8 relative); allowed 1e-6
+    read = simulate(default_gearbox, speed, torque, duration=0.01, transient=0.0, lubrication=stand_in)
+    newton = simulate(default_gearbox, speed, torque, duration=0.01, transient=0.0, lubrication=stand_in,
+                      contact_solve="newton")
+    largest = np.abs(newton.mesh_force).max()
+    assert np.abs(read.mesh_force - newton.mesh_force).max() <= 1e-6 * largest
+    spread_read = np.ptp(read.mesh_force, axis=0)
+    spread_newton = np.ptp(newton.mesh_force, axis=0)
+    np.testing.assert_allclose(spread_read, spread_newton, rtol=1e-6)
+    assert np.all(spread_newton > 0.05 * largest)  # the meshes vibrate: the comparison is not of constants
