@@ -4,7 +4,8 @@ The default dual-star gearbox at 3000 rpm / 100 N m, 0.2 s recorded after 0.05 s
 the default design-space boxes (Dowson-Higginson-like h_c, tanh traction), so that the predictor's own cost is not
 in it. Three cases, interleaved: dry, lubricated with the contact read (the default, ``contact_solve="read"``) and
 lubricated with the reference Newton solve on the tables (``contact_solve="newton"``, the former kernel's algorithm;
-in this kernel it runs through a function call per pair). Reports the medians over ``--repeats`` runs of the
+in this kernel it runs through a function call per pair) and lubricated with the read whose cell root is an inverse
+series (``contact_solve="series"``). Reports the medians over ``--repeats`` runs of the
 integration alone (``SimulationResult.timings``), the ratios lubricated / dry of both paths, the largest difference
 of the two paths' mesh forces, and one 242 x 242 ``scipy.linalg.lu_factor`` as the machine's reference time.
 
@@ -64,7 +65,7 @@ def main() -> None:
     lubricated = TabulatedLubrication({p: StandInFilm(design_space(gearbox, p).box(INPUTS)) for p in pairs_of(gearbox)},
                                       name="stand-in film", out_of_box="clip")
     cases = {"dry": (None, "read"), "lubricated_read": (lubricated, "read"),
-             "lubricated_newton": (lubricated, "newton")}
+             "lubricated_newton": (lubricated, "newton"), "lubricated_series": (lubricated, "series")}
     for lub, solve in cases.values():  # compile (or load the cached kernel) outside the timings
         simulate(gearbox, 3000.0, 100.0, duration=0.005, transient=0.0, lubrication=lub, contact_solve=solve)
     times = {name: [] for name in cases}
@@ -86,6 +87,10 @@ def main() -> None:
         "integration_min_s": {name: min(values) for name, values in times.items()},
         "ratio_read_to_dry": medians["lubricated_read"] / medians["dry"],
         "ratio_newton_to_dry": medians["lubricated_newton"] / medians["dry"],
+        "ratio_series_to_dry": medians["lubricated_series"] / medians["dry"],
+        "max_mesh_force_difference_series_newton_relative": float(
+            np.abs(forces["lubricated_series"] - forces["lubricated_newton"]).max()
+            / np.abs(forces["lubricated_newton"]).max()),
         "max_mesh_force_difference_read_newton_n": float(difference),
         "relative_to_largest_mesh_force": float(difference / np.abs(forces["lubricated_newton"]).max()),
         "lu_factor_242_s": _lu_time(),

@@ -109,12 +109,13 @@ class KernelArrays(NamedTuple):
     #: ``e_m(t) = sum_k a cos(2 pi f t + phase)`` (frequency 0: a constant offset), (nm, n_terms, 3); None: none
     doff: np.ndarray | None = None
     #: how a lubricated pair's contact equation is solved: ``"read"`` (default) reads it off the film table's
-    #: nodes, ``"newton"`` iterates on it (the reference of the read; see the module docstring)
+    #: nodes, ``"newton"`` iterates on it (the reference of the read; see the module docstring), ``"series"`` is the
+    #: read with the cell's root by its inverse series (:func:`_cell_series`, no exponential)
     contact_solve: str = "read"
 
 
 #: the lubricated pairs' contact solves (:class:`KernelArrays` ``contact_solve``)
-CONTACT_SOLVES = ("read", "newton")
+CONTACT_SOLVES = ("read", "newton", "series")
 
 
 class _Compiled(NamedTuple):
@@ -146,6 +147,7 @@ class _Compiled(NamedTuple):
     fnode: np.ndarray  #: a lubricated mesh's pair force at the w grid's nodes, b w0 exp(n dlw), (nm, nw) [N]
     fexp: np.ndarray  #: per mesh exp(dlw / 2), 1 / w0 [m/N], 1 / dlw, c_m / k_ref [s], last load [N/m] (_node_forces)
     newton: bool  #: the lubricated pairs' reference Newton solve (:func:`_lubricated_pair`) instead of the read
+    series: bool = False  #: the read with the cell's root by its series (:func:`_cell_series`, ``"series"``)
 
 
 class InstabilityError(RuntimeError):
@@ -298,9 +300,10 @@ def _start_cell(w, w0, fexp, m, top):
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
-def _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_back, n):
+def _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_back, n, series=False):
     """:func:`_film_read` with the walk starting at cell ``n`` (:func:`_start_cell` of the previous step's load,
-    which the kernel computes once per step for its four stages); returns what it returns."""
+    which the kernel computes once per step for its four stages); returns what it returns. ``series``: the cell's
+    root by :func:`_cell_series` (no exponential, no square root) instead of :func:`_cell_root`."""
     h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
     flank = 1
     c0 = c_drive
@@ -329,7 +332,10 @@ def _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_
         return k * (c0 + h_n), max(top - 1, 0), 1.0 if top > 0 else 0.0, flank
     p = c0 + h_n
     dh = h_up - h_n
-    t = _cell_root(fnode[m, n] * kinv, p, dh, dlw, fexp[m, 0])
+    if series:
+        t = _cell_series(fnode[m, n] * kinv, p, dh, dlw)
+    else:
+        t = _cell_root(fnode[m, n] * kinv, p, dh, dlw, fexp[m, 0])
     return k * (p + dh * t), n, t, flank
 
 
@@ -364,6 +370,29 @@ def _cell_root(a, p, dh, y, e_half):
     den = 2.0 * g1 * g1 - g * y * y * ex
     if den > 0.0:
         t -= 2.0 * g * g1 / den
+    return min(max(t, 0.0), 1.0)
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _cell_series(a, p, dh, y):
+    """:func:`_cell_root`'s root t in [0, 1] of a exp(y t) = p + dh t by the reversion of its series (degree 6),
+    without an exponential, a square root or a second division [-].
+
+    With z = (p - a) / L, L = a y - dh > 0 and eps = a y^2 / (2 L) <= y / 2, the equation is
+    z = t + eps sum_(n>=2) 2 y^(n-2) t^n / n!, whose inverse series is t = z - eps z^2 + eps (6 eps - y) z^3 / 3
+    - eps (60 eps^2 - 20 eps y + y^2) z^4 / 12 + ... (Lagrange inversion; the terms to z^6 are taken). Its error
+    is about 0.14 eps y^5 in t at most; the force k (p + dh t) moves by k |dh| times that.
+    """
+    inv = 1.0 / (a * y - dh)
+    z = (p - a) * inv
+    e = 0.5 * a * y * y * inv
+    e2 = e * e
+    y2 = y * y
+    c3 = e * (6.0 * e - y) / 3.0
+    c4 = -e * (60.0 * e2 - 20.0 * e * y + y2) / 12.0
+    c5 = -e * (-840.0 * e2 * e + 420.0 * e2 * y - 50.0 * e * y2 + y2 * y) / 60.0
+    c6 = -e * (15120.0 * e2 * e2 - 10080.0 * e2 * e * y + 1960.0 * e2 * y2 - 112.0 * e * y2 * y + y2 * y2) / 360.0
+    t = z * (1.0 + z * (-e + z * (c3 + z * (c4 + z * (c5 + z * c6)))))
     return min(max(t, 0.0), 1.0)
 
 
@@ -509,8 +538,12 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
                             n0 = wcell[m, j]
                         else:
                             n0 = _start_cell(w, wgrid[m, 0], fexp, m, nw - 1)
-                        spring, n, g, flank = _film_solve(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 1], nw,
-                                                          k, d - hb - e, -d - hb - e, n0)
+                        if s_.series:  # the cell's root by its series (contact_solve="series")
+                            spring, n, g, flank = _film_solve(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 1],
+                                                              nw, k, d - hb - e, -d - hb - e, n0, True)
+                        else:
+                            spring, n, g, flank = _film_solve(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 1],
+                                                              nw, k, d - hb - e, -d - hb - e, n0)
                         fw = _film_at(film, tm, ci, ci1, cf, n, g, nw, 2)
                         f = _pair_force(spring, flank, _film_at(film, tm, ci, ci1, cf, n, g, nw, 1), k, dd, w, fexp,
                                         sqtab, prm, m, ci, ci1, cf, n + g, nw)
@@ -824,7 +857,7 @@ def _compile(arrays: KernelArrays) -> _Compiled:
                      np.asarray(a.mutab, float), np.asarray(a.wgrid, float), np.asarray(a.hctab, float),
                      np.asarray(a.fwtab, float), np.asarray(a.cotab, float), int(a.load_dof), film,
                      np.ascontiguousarray(film[:, :, 0, 0]), fmap, fnode, fexp,
-                     a.contact_solve == "newton")
+                     a.contact_solve == "newton", a.contact_solve == "series")
 
 
 def _film_tables(a: KernelArrays) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ from doe.space import design_space
 from dynamics.integrate import (
     P_KREF,
     P_WIDTH,
+    _cell_series,
     _film_contact,
     _film_read,
     _film_tables,
@@ -145,7 +146,7 @@ def test_kernel_forces_of_the_read_equal_the_newton_solve(default_gearbox, stand
 
 
 def test_contact_solve_is_validated_and_recorded_only_for_the_reference(default_gearbox, stand_in):
-    with pytest.raises(ValueError, match="contact_solve must be one of read, newton, 'brent' was given"):
+    with pytest.raises(ValueError, match="contact_solve must be one of read, newton, series, 'brent' was given"):
         simulate(default_gearbox, 3000.0, 100.0, duration=1e-3, transient=0.0, lubrication=stand_in,
                  contact_solve="brent")
     run = simulate(default_gearbox, 3000.0, 100.0, duration=1e-3, transient=0.0, lubrication=stand_in,
@@ -170,3 +171,30 @@ def test_whole_runs_of_the_read_equal_the_newton_reference(default_gearbox, stan
     spread_newton = np.ptp(newton.mesh_force, axis=0)
     np.testing.assert_allclose(spread_read, spread_newton, rtol=1e-6)
     assert np.all(spread_newton > 0.05 * largest)  # the meshes vibrate: the comparison is not of constants
+
+
+@pytest.mark.parametrize("y, rtol", [(0.08, 1e-9), (0.16, 1e-7), (0.33, 1e-5)])
+def test_the_cells_series_root_is_within_its_bound(y, rtol):
+    # a exp(y t) = p + dh t constructed from its exact root t on [0, 1], films from rigid (dh = 0) to 1e4 times
+    # softer than the tooth: the force's error k |dh| dt relative to the force, bound about 0.14 eps y^5 |dh| / a
+    # (measured 1.0e-10 / 1.5e-8 / 3.2e-6)
+    worst = 0.0
+    for beta in (0.0, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0, 1e4):
+        dh = -beta * y
+        for t in np.linspace(0.0, 1.0, 101):
+            p = np.exp(y * t) - dh * t
+            worst = max(worst, abs(dh) * abs(_cell_series.py_func(1.0, p, dh, y) - t) / (p + dh * t))
+    assert worst <= rtol
+
+
+@pytest.mark.parametrize("speed, torque", [(3000.0, 100.0), (2000.0, 25.0)])
+def test_whole_runs_of_the_series_root_equal_the_newton_reference(default_gearbox, stand_in, speed, torque):
+    # as the read's whole runs above, with contact_solve="series": allowed 1e-6 of the largest mesh force
+    series = simulate(default_gearbox, speed, torque, duration=0.01, transient=0.0, lubrication=stand_in,
+                      contact_solve="series")
+    newton = simulate(default_gearbox, speed, torque, duration=0.01, transient=0.0, lubrication=stand_in,
+                      contact_solve="newton")
+    largest = np.abs(newton.mesh_force).max()
+    assert np.abs(series.mesh_force - newton.mesh_force).max() <= 1e-6 * largest
+    np.testing.assert_allclose(np.ptp(series.mesh_force, axis=0), np.ptp(newton.mesh_force, axis=0), rtol=1e-6)
+    assert series.settings["contact_solve"] == "series"
