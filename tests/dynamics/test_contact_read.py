@@ -189,7 +189,8 @@ def test_the_cells_series_root_is_within_its_bound(y, rtol):
 
 @pytest.mark.parametrize("speed, torque", [(3000.0, 100.0), (2000.0, 25.0)])
 def test_whole_runs_of_the_series_root_equal_the_newton_reference(default_gearbox, stand_in, speed, torque):
-    # as the read's whole runs above, with contact_solve="series": allowed 1e-6 of the largest mesh force
+    # as the read's whole runs above, with contact_solve="series": measured 3.5e-8 and 4.2e-8 of the largest mesh force
+    # (2.7e-9 / 3.3e-9 from the read's runs; peak-to-peak 7.4e-8 and 5.6e-8 relative); allowed 1e-6
     series = simulate(default_gearbox, speed, torque, duration=0.01, transient=0.0, lubrication=stand_in,
                       contact_solve="series")
     newton = simulate(default_gearbox, speed, torque, duration=0.01, transient=0.0, lubrication=stand_in,
