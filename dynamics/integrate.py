@@ -270,7 +270,7 @@ def _film_contact(hctab, m, i, i1, f, w0, dlw, nw, k, c_drive, c_back, guess, wi
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive, c_back, w):
+def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive, c_back, w, series=False):
     """:func:`_film_contact` read off the w grid's nodes: the same equation F = k (c0 + h_c(F / b)), solved
     without iterating on the table.
 
@@ -279,7 +279,8 @@ def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive,
     load ``w`` [N/m] finds the cell with c0_n <= c0 < c0_(n+1) (lighter than the first node or heavier than the
     last: the clamped film, F linear in c0). Inside it the film is linear in t = s - n and F = F_n exp(dlw t),
     so the equation is the scalar F_n exp(dlw t) / k = c0 + h_n + (h_(n+1) - h_n) t of :func:`_cell_root`.
-    ``film[tm]`` holds mesh m's table of h_c (column 0), ``fh0[tm]`` its first load's h_c.
+    ``film[tm]`` holds mesh m's table of h_c (column 0), ``fh0[tm]`` its first load's h_c. ``series``: the
+    cell's root by :func:`_cell_series` (``contact_solve="series"``).
 
     Returns
     -------
@@ -287,7 +288,7 @@ def _film_read(film, fh0, fnode, fexp, tm, m, i, i1, f, w0, dlw, nw, k, c_drive,
     :func:`_film_contact`)
     """
     return _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_back,
-                       _start_cell(w, w0, fexp, m, nw - 1))
+                       _start_cell(w, w0, fexp, m, nw - 1), series)
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")

@@ -90,7 +90,7 @@ def _lub_pair(s_, sqtab, m, x, k, e, d, dd, w):
         return f, spring, fw, _at(s_.hctab, m, ci, ci1, cf, sw, nw)
     tm = s_.fmap[m]
     spring, n, g, flank = _film_read(s_.film, s_.fh0, s_.fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 0], wgrid[m, 1],
-                                     nw, k, d - hb - e, -d - hb - e, w)
+                                     nw, k, d - hb - e, -d - hb - e, w, s_.series)
     fw = _film_at(s_.film, tm, ci, ci1, cf, n, g, nw, 2)
     f = _pair_force(spring, flank, _film_at(s_.film, tm, ci, ci1, cf, n, g, nw, 1), k, dd, w, fexp, sqtab, prm, m,
                     ci, ci1, cf, n + g, nw)

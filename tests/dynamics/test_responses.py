@@ -49,15 +49,16 @@ def test_pair_forces_sum_to_the_kernels_mesh_forces():
     assert np.all(np.isnan(ps.film))
 
 
-def test_lubricated_pair_forces_sum_to_the_kernels_mesh_forces():
+@pytest.mark.parametrize("contact_solve", ["read", "series"])
+def test_lubricated_pair_forces_sum_to_the_kernels_mesh_forces(contact_solve):
     # the table read solves each pair's contact equation from any start: the pairs re-evaluated without the
-    # run's previous-step loads give the kernel's lubricated mesh forces (to rounding)
+    # run's previous-step loads give the kernel's lubricated mesh forces (to rounding), with the run's own root
     gearbox = load_gearbox()
     system = build_system(gearbox, 3000.0, 100.0, lubrication=TabulatedLubrication(ConstantTraction(),
                                                                                    out_of_box="clip"))
     geo = system.geometry
     omega_c, f_mesh = geo.carrier_speeds(3000.0)["carrier"], geo.mesh_frequency(3000.0)
-    arrays, q0 = kernel_input(system, 100.0, omega_c, f_mesh, 0.01)
+    arrays, q0 = kernel_input(system, 100.0, omega_c, f_mesh, 0.01, contact_solve)
     dt = 1.0 / (48 * f_mesh)
     Q, V, _, F = run_kernel(arrays, q0, np.zeros(q0.size), dt, 200, 100, 1)
     ps = pair_states(arrays, (100 + np.arange(Q.shape[0])) * dt, Q, V)
