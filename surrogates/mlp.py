@@ -70,6 +70,119 @@ class _FlatNetwork:
         return x
 
 
+class _CompactLBFGS:
+    """Full-batch L-BFGS of torch's ``torch.optim.LBFGS`` (strong-Wolfe line search) with the inverse-Hessian
+    product in compact form.
+
+    The iteration is torch's: the first direction is the steepest descent with the step
+    ``min(1, 1 / |g|_1)``, a pair ``(s, y)`` enters the memory when ``y.s > 1e-10``, the initial inverse Hessian
+    is ``gamma I`` with ``gamma = s.y / y.y`` of the newest pair, the line search is torch's own
+    ``_strong_wolfe``, and a step of ``max_iter`` iterations ends on torch's tolerances (``tolerance_grad`` 1e-7,
+    ``tolerance_change`` 1e-9, at most ``1.25 max_iter`` evaluations). Only the product ``H g`` differs in
+    arithmetic: torch's two-loop recursion costs ``4 m`` vector operations of Python dispatch per iteration (with
+    ``m = 50`` pairs about twice the forward and backward pass of a 64-wide network on 400 rows), the compact
+    form ``H = gamma I + [S gamma Y] M [S gamma Y]^T`` (Byrd, Nocedal & Schnabel 1994, Eq. 3.1 and Theorem 2.2)
+    costs four matrix-vector products with the stacked pairs and ``m x m`` triangular solves, with ``S^T Y`` and
+    ``Y^T Y`` updated by three products per new pair. The small matrices are kept in float64.
+
+    References
+    ----------
+    R. H. Byrd, J. Nocedal, R. B. Schnabel, "Representations of quasi-Newton matrices and their use in limited
+    memory methods", Mathematical Programming 63 (1994) 129-156.
+    """
+
+    def __init__(self, torch, flat, loss_and_grad, history: int, max_iter: int = 20):
+        from torch.optim.lbfgs import _strong_wolfe
+
+        self.torch, self.flat, self.fg, self.m, self.max_iter = torch, flat, loss_and_grad, int(history), max_iter
+        self.strong_wolfe = _strong_wolfe
+        p = flat.numel()
+        self.W = torch.zeros((2 * self.m, p), dtype=flat.dtype, device=flat.device)  # rows: s_0..s_m-1, y_0..
+        self.SY = np.zeros((self.m, self.m))  # SY[i, j] = s_i . y_j, in slot order
+        self.YY = np.zeros((self.m, self.m))
+        self.slots: list[int] = []  # slots of the stored pairs, oldest first
+        self.gamma = 1.0
+        self.loss, self.grad = loss_and_grad(flat)
+        self.n_iter = 0
+        self.d = self.t = self.prev_grad = None
+
+    def _products(self, g, s, y, ys: float) -> np.ndarray:
+        """``[S Y]^T g`` after storing the pair (s, y) when ``ys > 1e-10`` (replacing the oldest when the memory
+        is full) and updating S^T Y and Y^T Y: one product of the stacked pairs with ``[g, s, y]``."""
+        torch, m = self.torch, self.m
+        if not ys > 1e-10:
+            return (self.W @ g).double().cpu().numpy()
+        k = self.slots.pop(0) if len(self.slots) == m else len(self.slots)
+        self.slots.append(k)
+        self.W[k], self.W[m + k] = s, y
+        # (3, p) @ (p, 2m): a product with three columns, W @ [g s y], is several times slower in torch's CPU BLAS
+        P = (torch.stack([g, s, y]) @ self.W.T).T.double().cpu().numpy()
+        self.SY[:, k] = P[:m, 2]  # s_i . y_k
+        self.SY[k, :] = P[m:, 1]  # s_k . y_j
+        self.YY[:, k] = self.YY[k, :] = P[m:, 2]
+        self.gamma = ys / P[m + k, 2]
+        return P[:, 0]
+
+    def _direction(self, g, Wg: np.ndarray):
+        """``-H g`` with H in compact form: ``H g = gamma g + S a - gamma Y c``, ``c = R^-1 S^T g``,
+        ``a = R^-T ((D + gamma Y^T Y) c - gamma Y^T g)``, R the upper triangle of S^T Y (chronological order)
+        and D its diagonal; ``Wg = [S Y]^T g``."""
+        import scipy.linalg
+
+        idx = np.array(self.slots)
+        u, v = Wg[idx], Wg[self.m + idx]
+        SY = self.SY[np.ix_(idx, idx)]
+        R = np.triu(SY)
+        c = scipy.linalg.solve_triangular(R, u, lower=False, check_finite=False)
+        rhs = np.diag(SY) * c + self.gamma * (self.YY[np.ix_(idx, idx)] @ c) - self.gamma * v
+        a = scipy.linalg.solve_triangular(R, rhs, trans="T", lower=False, check_finite=False)
+        coef = np.zeros(2 * self.m)
+        coef[idx], coef[self.m + idx] = a, -self.gamma * c
+        coef = self.torch.as_tensor(coef, dtype=g.dtype, device=g.device)
+        return -(self.gamma * g + coef @ self.W)
+
+    def _evaluate(self, x, t, d):
+        """Loss and gradient at ``x + t d`` (the line search's objective); the parameters are left at x."""
+        with self.torch.no_grad():
+            self.flat.add_(d, alpha=t)
+        out = self.fg(self.flat)
+        with self.torch.no_grad():
+            self.flat.copy_(x)
+        return out
+
+    def step(self) -> float:
+        """Up to ``max_iter`` iterations (torch's ``LBFGS.step`` with ``lr = 1``); the loss at the new point."""
+        torch, tol_grad, tol_change = self.torch, 1e-7, 1e-9
+        max_eval, evals = self.max_iter * 5 // 4, 1
+        if float(self.grad.abs().max()) <= tol_grad:
+            return self.loss
+        for n in range(1, self.max_iter + 1):
+            self.n_iter += 1
+            g = self.grad
+            if self.n_iter == 1:
+                d = -g
+            else:
+                y, s = g - self.prev_grad, self.d * self.t
+                Wg = self._products(g, s, y, float(y.dot(s)))
+                d = self._direction(g, Wg) if self.slots else -g
+            self.prev_grad, prev_loss = g.clone(), self.loss
+            t = min(1.0, 1.0 / float(g.abs().sum())) if self.n_iter == 1 else 1.0
+            gtd = g.dot(d)
+            if gtd > -tol_change:
+                break
+            x = self.flat.detach().clone()
+            self.loss, self.grad, t, ls_evals = self.strong_wolfe(self._evaluate, x, t, d, self.loss, g, gtd,
+                                                                  max_ls=max_eval - evals)
+            with torch.no_grad():
+                self.flat.add_(d, alpha=t)
+            self.d, self.t = d, t
+            evals += ls_evals
+            if (n == self.max_iter or evals >= max_eval or float(self.grad.abs().max()) <= tol_grad
+                    or float((d * t).abs().max()) <= tol_change or abs(self.loss - prev_loss) < tol_change):
+                break
+        return self.loss
+
+
 class MLP(Surrogate):
     """Fully connected network ``inputs -> hidden... -> outputs`` with early stopping.
 
@@ -112,6 +225,11 @@ class MLP(Surrogate):
     n_threads : int or None
         CPU threads torch uses while training (restored afterwards); one is fastest for networks this small
         and keeps the result independent of the machine's core count. None leaves torch's setting.
+    init_model : MLP or None
+        A fitted MLP of the same layer widths, activation and input / output transforms whose network starts the
+        training instead of random weights (a warm start, e.g. from the fit on a subset of the points). Its first
+        and last layers are mapped exactly into this fit's input and output scaling (affine maps of the scaled
+        variables), so the starting network predicts what ``init_model`` predicts.
     log_inputs, asinh_inputs, log_outputs, per_load_outputs, mirror_input, odd_outputs, extrapolation, box, box_tol
         Shared parameters, as are ``input_names`` and ``output_names``: see :class:`surrogates.protocol.Surrogate`.
     """
@@ -120,8 +238,8 @@ class MLP(Surrogate):
     family = "mlp"
 
     def __init__(self, hidden=(64, 64, 64), activation="silu", learning_rate=3e-3, weight_decay=0.0,
-                 max_epochs=1500, patience=300, lbfgs_steps=50, validation_fraction=0.15, batch_size=None,
-                 random_state=0, device="cpu", dtype="float32", n_threads=1, log_inputs="auto",
+                 max_epochs=600, patience=300, lbfgs_steps=50, validation_fraction=0.15, batch_size=None,
+                 random_state=0, device="cpu", dtype="float32", n_threads=1, init_model=None, log_inputs="auto",
                  asinh_inputs="auto", log_outputs="auto", per_load_outputs="auto", mirror_input=None,
                  odd_outputs=("friction",),
                  extrapolation="warn", box=None, box_tol=1e-6, input_names=None, output_names=None):
@@ -165,6 +283,10 @@ class MLP(Surrogate):
         adam_dtype, lbfgs_dtype = (torch.float32, torch.float64) if self.dtype == "mixed" else (dtype, dtype)
         net = _FlatNetwork(torch, self._network(torch, Z.shape[1], T.shape[1]), self.activation, device,
                            adam_dtype)
+        if self.init_model is not None:
+            start = np.concatenate([a.ravel() for pair in zip(*self._mapped_init(), strict=True) for a in pair])
+            with torch.no_grad():
+                net.flat.copy_(torch.as_tensor(start, dtype=adam_dtype, device=device))
         arrays = (Z[tr], T[tr], Z[val], T[val])
         data = [torch.as_tensor(a, dtype=adam_dtype, device=device) for a in arrays]
         best, best_state = self._adam(torch, net, data, rng)
@@ -183,6 +305,33 @@ class MLP(Surrogate):
         params = [p.numpy().astype(np.float64) for p in net.unflatten(best_state)]
         self.weights_ = params[0::2]
         self.biases_ = params[1::2]
+
+    def _mapped_init(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Weights and biases of ``init_model`` in this fit's scaling: with ``z_old = a z + b`` for the scaled
+        inputs and ``t = p t_old + q`` for the scaled outputs, ``W_1 -> W_1 diag(a)``, ``b_1 -> b_1 + W_1 b``,
+        ``W_L -> diag(p) W_L``, ``b_L -> p b_L + q``."""
+        init = self.init_model
+        if not isinstance(init, MLP) or not hasattr(init, "weights_"):
+            raise ValueError(f"init_model must be a fitted MLP, {type(init).__name__} was given")
+        widths = [w.shape[0] for w in init.weights_[:-1]]
+        if widths != [int(h) for h in self.hidden] or init.activation != self.activation:
+            raise ValueError(f"init_model has hidden widths {widths} and activation {init.activation!r}; "
+                             f"this MLP has {list(self.hidden)} and {self.activation!r}")
+        for name in ("input_names_", "output_names_", "log_inputs_", "asinh_scales_", "log_outputs_",
+                     "per_load_outputs_"):
+            if not np.array_equal(np.asarray(getattr(init, name)), np.asarray(getattr(self, name))):
+                raise ValueError(f"init_model's {name.rstrip('_')} {list(np.asarray(getattr(init, name)))} differ "
+                                 f"from this fit's {list(np.asarray(getattr(self, name)))}")
+        W = [w.copy() for w in init.weights_]
+        b = [v.copy() for v in init.biases_]
+        a = self.x_half_range_ / init.x_half_range_
+        shift = (self.x_center_ - init.x_center_) / init.x_half_range_
+        b[0] = b[0] + W[0] @ shift
+        W[0] = W[0] * a[None, :]
+        p = init.y_std_ / self.y_std_
+        b[-1] = p * b[-1] + (init.y_mean_ - self.y_mean_) / self.y_std_
+        W[-1] = W[-1] * p[:, None]
+        return W, b
 
     def _split(self, rng, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
         """Training and validation rows. With mirror augmentation the rows are [originals, mirrors of
@@ -250,18 +399,18 @@ class MLP(Surrogate):
     def _lbfgs(self, torch, net, data, best, best_state):
         """Full-batch L-BFGS polishing under the same early stopping; the best validation loss and weights."""
         xt, yt, xv, yv = data
-        lbfgs = torch.optim.LBFGS([net.flat], lr=1.0, max_iter=20, history_size=50,
-                                  line_search_fn="strong_wolfe")
 
-        def closure():
-            lbfgs.zero_grad()
-            loss = torch.mean((net(xt) - yt) ** 2)
-            loss.backward()
-            return loss
+        def loss_and_grad(flat):
+            flat.grad = None
+            with torch.enable_grad():
+                loss = torch.mean((net(xt) - yt) ** 2)
+                loss.backward()
+            return float(loss), flat.grad
 
+        lbfgs = _CompactLBFGS(torch, net.flat, loss_and_grad, history=50)
         stale = 0
         for step in range(int(self.lbfgs_steps)):
-            loss = float(lbfgs.step(closure).detach())
+            loss = lbfgs.step()
             with torch.no_grad():
                 vloss = float(torch.mean((net(xv) - yv) ** 2))
             if not (np.isfinite(loss) and np.isfinite(vloss)):
