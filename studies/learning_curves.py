@@ -13,6 +13,12 @@ Training sets of a curve:
   so the curve is that of a random design of n points, a little pessimistic against a fresh n-point LHS; it
   costs no oracle call. ``benchmarks/bench_adaptive.py`` draws a fresh LHS per n (from a solved pool) instead.
 
+Warm starts: the sizes are fitted in increasing order and each GP and MLP fit starts from the fit at the previous
+(smaller, nested) size: the GP's likelihood optimiser from that fit's hyperparameters with :data:`WARM` restarts,
+the MLP's training from that fit's network (mapped into the new scaling, ``MLP(init_model=...)``) with fewer Adam
+epochs. A warm start uses no point beyond the first n, so a curve value still says what n points give; the
+smallest size is fitted cold. ``warm=False`` refits every size from the defaults.
+
 Written files: ``learning_curves.csv`` (one row per pair x design x n x family x output) and
 ``learning_curves_<pair>.png`` (1 - R2, NRMSE and max error / range against n, log scales).
 """
@@ -30,10 +36,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from surrogates.compare import compare_families  # noqa: E402
+from surrogates.compare import compare_families, parse_family  # noqa: E402
 from tehl_solver.variables import INPUTS, OUTPUTS  # noqa: E402
 
-__all__ = ["COLUMNS", "curve_sizes", "learning_curve", "plot_learning_curves", "table1_curves", "write_learning_curves"]
+__all__ = ["COLUMNS", "WARM", "curve_sizes", "learning_curve", "plot_learning_curves", "table1_curves",
+           "write_learning_curves"]
+
+WARM = {"gp": {"n_restarts": 0}, "mlp": {"max_epochs": 500}}
+"""Parameters of a warm-started fit per family, besides its start (``theta0`` / ``init_model``): a GP starts
+one local optimisation from the previous size's hyperparameters, an MLP trains at most 500 Adam epochs (of 1500)
+from the previous size's network before the L-BFGS polishing."""
 
 COLUMNS = ("pair", "design", "n", "family", "output", "r2", "rmse", "nrmse", "max_abs_error", "fit_time_s")
 
@@ -50,9 +62,22 @@ def curve_sizes(n_total: int, steps: Sequence[int] | None = None, k: int = 4, n_
     return steps
 
 
+def _warm_params(families: Sequence[str], models: Mapping, params: Mapping[str, dict]) -> dict[str, dict]:
+    """``params`` with the warm start of each GP and MLP specification fitted in ``models`` (:data:`WARM`)."""
+    out = {spec: dict(p) for spec, p in params.items()}
+    for spec in families:
+        family = parse_family(spec)[0]
+        model = models.get(spec)
+        if model is None or family not in WARM:
+            continue
+        start = {"theta0": model.theta_} if family == "gp" else {"init_model": model}
+        out[spec] = {**out.get(spec, {}), **WARM[family], **start}
+    return out
+
+
 def learning_curve(pair: str, design: str, X, Y, Xt, Yt, sizes: Sequence[int], families: Sequence[str], *,
-                   box=None, params: Mapping[str, dict] | None = None, known: pd.DataFrame | None = None
-                   ) -> pd.DataFrame:
+                   box=None, params: Mapping[str, dict] | None = None, known: pd.DataFrame | None = None,
+                   warm: bool = True) -> pd.DataFrame:
     """Scores of ``families`` fitted on the first n rows of ``(X, Y)`` for each n in ``sizes``, on ``(Xt, Yt)``.
 
     Parameters
@@ -69,19 +94,23 @@ def learning_curve(pair: str, design: str, X, Y, Xt, Yt, sizes: Sequence[int], f
         As in :func:`surrogates.compare.compare_families`.
     known : DataFrame, optional
         Rows already scored (Table 1's full-size fits, columns of :data:`COLUMNS`), used for the size they have.
+    warm : bool
+        Start each GP and MLP fit from the fit at the previous size (see the module's docstring).
     """
     X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
-    rows = []
-    for n in sizes:
+    rows, fit_params = [], dict(params or {})
+    for n in sorted(sizes):
         if known is not None and (known["n"] == n).any():
             rows.append(known[known["n"] == n])
             continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # skipped families are logged by compare_families
             try:
-                cmp = compare_families(X[:n], Y[:n], Xt, Yt, families, box=box, params=dict(params or {}))
+                cmp = compare_families(X[:n], Y[:n], Xt, Yt, families, box=box, params=fit_params)
             except ValueError:
                 continue  # no family can be fitted on this few points
+        if warm:
+            fit_params = _warm_params(families, cmp.models, dict(params or {}))
         t = cmp.table.assign(pair=pair, design=design, n=int(n))
         rows.append(t[list(COLUMNS)])
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(COLUMNS))
@@ -131,9 +160,10 @@ def write_learning_curves(table: pd.DataFrame, out_dir: Path, target_r2: float |
 
 
 def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.DataFrame, *, box=None,
-                  params: Mapping[str, dict] | None = None, k: int = 3) -> pd.DataFrame:
+                  params: Mapping[str, dict] | None = None, k: int = 3, warm: bool = True) -> pd.DataFrame:
     """The learning curve of a Table 1 training dataset: the adaptive rounds' sizes when the dataset is adaptive,
-    else ``k`` nested prefixes of the Latin hypercube; the full size is taken from Table 1's own fits."""
+    else ``k`` nested prefixes of the Latin hypercube; the full size is taken from Table 1's own fits; ``warm`` as
+    in :func:`learning_curve`."""
     frame = train.frame.sort_values("index")
     ok = frame[frame["status"] == "ok"]
     X, Y = ok[list(INPUTS)].to_numpy(dtype=float), ok[list(OUTPUTS)].to_numpy(dtype=float)
@@ -145,4 +175,5 @@ def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.Dat
     steps = None if history is None else [int(n_ok_before[h["n_points"] - 1]) for h in history]
     sizes = curve_sizes(len(ok), steps, k=k)
     known = table.assign(pair=pair, design=design, n=len(ok))[list(COLUMNS)]
-    return learning_curve(pair, design, X, Y, Xt, Yt, sizes, families, box=box, params=params, known=known)
+    return learning_curve(pair, design, X, Y, Xt, Yt, sizes, families, box=box, params=params, known=known,
+                          warm=warm)

@@ -405,7 +405,7 @@ class MLP(Surrogate):
             with torch.enable_grad():
                 loss = torch.mean((net(xt) - yt) ** 2)
                 loss.backward()
-            return float(loss), flat.grad
+            return float(loss.detach()), flat.grad
 
         lbfgs = _CompactLBFGS(torch, net.flat, loss_and_grad, history=50)
         stale = 0

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from surrogates.mlp import MLP
+from surrogates.mlp import MLP, _CompactLBFGS
 
 
 def _data(n, seed):
@@ -73,16 +73,15 @@ def test_cuda_device_when_present():
 def test_polishing_that_never_improves_keeps_the_best_adam_weights(dtype, monkeypatch):
     import torch
 
-    def worse(self, closure):  # every L-BFGS step moves the weights away and is never the best
+    def worse(self):  # every L-BFGS step moves the weights away and is never the best
         with torch.no_grad():
-            for group in self.param_groups:
-                for p in group["params"]:
-                    p.add_(1.0)
-        return closure()
+            self.flat.add_(1.0)
+        self.loss, self.grad = self.fg(self.flat)
+        return self.loss
 
     X, Y = _data(60, 3)
     adam = _small(dtype=dtype, max_epochs=60, lbfgs_steps=0).fit(X, Y)
-    monkeypatch.setattr(torch.optim.LBFGS, "step", worse)
+    monkeypatch.setattr(_CompactLBFGS, "step", worse)
     kept = _small(dtype=dtype, max_epochs=60, lbfgs_steps=3).fit(X, Y)
     for a, b in zip(adam.weights_ + adam.biases_, kept.weights_ + kept.biases_, strict=True):
         np.testing.assert_array_equal(a, b)
@@ -94,3 +93,59 @@ def test_float32_and_float64_training_agree_to_the_fit_error():
     single, double = _small(dtype="float32").fit(X, Y), _small(dtype="float64").fit(X, Y)
     assert all(w.dtype == np.float64 for w in single.weights_)  # stored and applied in float64
     assert np.max(np.abs(single.predict(Xt) - double.predict(Xt))) < 0.03  # the fit tolerance above
+
+
+def test_compact_lbfgs_takes_the_iterates_of_torchs_lbfgs():
+    # reference: torch.optim.LBFGS (two-loop recursion, Nocedal 1980) on the same strictly convex quadratic, with a
+    # memory of 5 pairs that the iterations overwrite; the compact form (Byrd, Nocedal & Schnabel 1994) is the
+    # same matrix, so in float64 the iterates agree to round-off (1e-12 measured), and both approach the minimiser
+    # A^-1 b (to 2e-5 of its largest entry when torch's tolerance_change stops them)
+    import torch
+
+    rng = np.random.default_rng(0)
+    Q = np.linalg.qr(rng.standard_normal((30, 30)))[0]
+    A = torch.as_tensor(Q @ np.diag(np.logspace(0, 2, 30)) @ Q.T)
+    b = torch.as_tensor(rng.standard_normal(30))
+
+    def f(x):
+        return 0.5 * x @ (A @ x) - b @ x
+
+    x_ref = torch.zeros(30, dtype=torch.float64, requires_grad=True)
+    ref = torch.optim.LBFGS([x_ref], lr=1.0, max_iter=20, history_size=5, line_search_fn="strong_wolfe")
+
+    def closure():
+        ref.zero_grad()
+        loss = f(x_ref)
+        loss.backward()
+        return loss
+
+    def loss_and_grad(x):
+        x.grad = None
+        with torch.enable_grad():
+            loss = f(x)
+            loss.backward()
+        return float(loss.detach()), x.grad
+
+    x_new = torch.zeros(30, dtype=torch.float64, requires_grad=True)
+    new = _CompactLBFGS(torch, x_new, loss_and_grad, history=5)
+    for _ in range(3):
+        ref.step(closure)
+        new.step()
+        np.testing.assert_allclose(x_new.detach().numpy(), x_ref.detach().numpy(), rtol=0, atol=1e-9)
+    assert ref.state[x_ref]["n_iter"] == new.n_iter > 40  # the third step ends on torch's tolerance_change
+    exact = np.linalg.solve(A.numpy(), b.numpy())
+    np.testing.assert_allclose(x_new.detach().numpy(), exact, rtol=0, atol=1e-4 * np.abs(exact).max())
+
+
+def test_init_model_starts_from_the_fitted_network_in_the_new_scaling():
+    # a model fitted on a quarter of the inputs' range and outputs of another mean and spread: the warm start on
+    # all points maps its first and last layers into the new scaling, so one Adam step of 1e-12 predicts as it
+    # does (float32 training: about 1e-7 of the outputs' scale), and a wrong map would be off by O(1)
+    X, Y = _data(200, 0)
+    part = X[:, 0] < -0.5
+    init = _small(lbfgs_steps=0, max_epochs=50).fit(X[part], Y[part])
+    warm = _small(init_model=init, max_epochs=1, lbfgs_steps=0, learning_rate=1e-12).fit(X, Y)
+    assert not np.allclose(warm.x_center_, init.x_center_) and not np.allclose(warm.y_mean_, init.y_mean_)
+    np.testing.assert_allclose(warm.predict(X), init.predict(X), rtol=0, atol=1e-5)
+    with pytest.raises(ValueError, match="hidden widths"):
+        _small(hidden=(8,), init_model=init, max_epochs=1).fit(X, Y)
