@@ -13,11 +13,13 @@ Training sets of a curve:
   so the curve is that of a random design of n points, a little pessimistic against a fresh n-point LHS; it
   costs no oracle call. ``benchmarks/bench_adaptive.py`` draws a fresh LHS per n (from a solved pool) instead.
 
-Warm starts: the sizes are fitted in increasing order and each GP and MLP fit starts from the fit at the previous
-(smaller, nested) size: the GP's likelihood optimiser from that fit's hyperparameters with :data:`WARM` restarts,
-the MLP's training from that fit's network (mapped into the new scaling, ``MLP(init_model=...)``) with fewer Adam
-epochs. A warm start uses no point beyond the first n, so a curve value still says what n points give; the
-smallest size is fitted cold. ``warm=False`` refits every size from the defaults.
+Warm starts: the sizes are fitted in increasing order and each GP fit starts its likelihood optimiser from the
+hyperparameters of the fit at the previous (smaller, nested) size, one local optimisation without restarts
+(:data:`WARM`), as the adaptive design does from round to round. The start uses no point beyond the first n, so a
+curve value still says what n points give; the smallest size is fitted cold. The MLP is refitted cold: started
+from the previous size's network (``MLP(init_model=...)``) with fewer Adam epochs it saved about 10 % of the curve's
+time on Table 1's datasets and lost up to 8e-4 of test R2 at n = 135 (the network of 20 points is a poor start).
+``warm=False`` refits every size from the defaults.
 
 Written files: ``learning_curves.csv`` (one row per pair x design x n x family x output) and
 ``learning_curves_<pair>.png`` (1 - R2, NRMSE and max error / range against n, log scales).
@@ -42,10 +44,9 @@ from tehl_solver.variables import INPUTS, OUTPUTS  # noqa: E402
 __all__ = ["COLUMNS", "WARM", "curve_sizes", "learning_curve", "plot_learning_curves", "table1_curves",
            "write_learning_curves"]
 
-WARM = {"gp": {"n_restarts": 0}, "mlp": {"max_epochs": 500}}
-"""Parameters of a warm-started fit per family, besides its start (``theta0`` / ``init_model``): a GP starts
-one local optimisation from the previous size's hyperparameters, an MLP trains at most 500 Adam epochs (of 1500)
-from the previous size's network before the L-BFGS polishing."""
+WARM = {"gp": {"n_restarts": 0}}
+"""Parameters of a warm-started fit per family besides its start (``theta0``, the previous size's ``theta_``): a
+GP runs one local optimisation from the previous size's hyperparameters instead of 1 + 3 starts."""
 
 COLUMNS = ("pair", "design", "n", "family", "output", "r2", "rmse", "nrmse", "max_abs_error", "fit_time_s")
 
@@ -63,15 +64,14 @@ def curve_sizes(n_total: int, steps: Sequence[int] | None = None, k: int = 4, n_
 
 
 def _warm_params(families: Sequence[str], models: Mapping, params: Mapping[str, dict]) -> dict[str, dict]:
-    """``params`` with the warm start of each GP and MLP specification fitted in ``models`` (:data:`WARM`)."""
+    """``params`` with the warm start of each specification of a :data:`WARM` family fitted in ``models``."""
     out = {spec: dict(p) for spec, p in params.items()}
     for spec in families:
         family = parse_family(spec)[0]
         model = models.get(spec)
         if model is None or family not in WARM:
             continue
-        start = {"theta0": model.theta_} if family == "gp" else {"init_model": model}
-        out[spec] = {**out.get(spec, {}), **WARM[family], **start}
+        out[spec] = {**out.get(spec, {}), **WARM[family], "theta0": model.theta_}
     return out
 
 
@@ -95,7 +95,7 @@ def learning_curve(pair: str, design: str, X, Y, Xt, Yt, sizes: Sequence[int], f
     known : DataFrame, optional
         Rows already scored (Table 1's full-size fits, columns of :data:`COLUMNS`), used for the size they have.
     warm : bool
-        Start each GP and MLP fit from the fit at the previous size (see the module's docstring).
+        Start each GP fit from the fit at the previous size (see the module's docstring).
     """
     X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
     rows, fit_params = [], dict(params or {})

@@ -28,3 +28,33 @@ def test_a_response_in_the_basis_is_fitted_exactly_from_the_basis_size_on(tmp_pa
     files = write_learning_curves(table, tmp_path, target_r2=0.999)
     assert pd.read_csv(files["learning_curves_csv"]).shape[0] == len(table) == 3 * 2
     assert files["learning_curves_sun-planet"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_gp_fits_start_from_the_previous_size_and_score_as_cold_ones(monkeypatch):
+    # warm: each size's GP starts from the previous (nested, smaller) size's hyperparameters without restarts;
+    # on a smooth response the warm and cold curves agree (here to 1e-6 of R2; Table 1's datasets: 5e-6)
+    import studies.learning_curves as lc
+
+    X, Xt = lhs(60, 1), lhs(30, 2)
+
+    def f(X):
+        return np.column_stack([1e-7 * (1.0 + 0.3 * np.sin(X[:, 1] * 3.0)) * (X[:, 0] / X[:, 0].mean()) ** 0.5,
+                                0.05 + 0.01 * np.tanh(5.0 * X[:, 1])])
+
+    calls = []
+    compare = lc.compare_families
+
+    def spy(*args, **kw):
+        out = compare(*args, **kw)
+        calls.append((kw["params"], out.models))
+        return out
+
+    monkeypatch.setattr(lc, "compare_families", spy)
+    warm = learning_curve("sun-planet", "lhs", X, f(X), Xt, f(Xt), [40, 20, 60], ["gp"])
+    assert [p.get("gp", {}).get("n_restarts") for p, _ in calls] == [None, 0, 0]
+    for (params, _), (_, previous) in zip(calls[1:], calls[:-1], strict=True):
+        np.testing.assert_array_equal(params["gp"]["theta0"], previous["gp"].theta_)
+    cold = learning_curve("sun-planet", "lhs", X, f(X), Xt, f(Xt), [20, 40, 60], ["gp"], warm=False)
+    assert all(not p for p, _ in calls[3:])
+    assert warm["n"].tolist() == cold["n"].tolist() == [20, 20, 40, 40, 60, 60]
+    np.testing.assert_allclose(warm["r2"], cold["r2"], rtol=0, atol=1e-6)
