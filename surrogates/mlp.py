@@ -197,12 +197,18 @@ class MLP(Surrogate):
     weight_decay : float
         L2 penalty of Adam [-].
     max_epochs : int
-        Upper bound of training epochs.
+        Upper bound of Adam epochs. The default 600 (it was 1500) leaves the fine convergence to the L-BFGS
+        polishing, which is several times cheaper per unit of progress there: on Table 1's datasets (n = 250,
+        seeds 0-2 of the three pairs, 18 test R2), 600 epochs and the compact L-BFGS took 0.59 of the training
+        CPU time of 1500 epochs and torch's LBFGS (the compact L-BFGS alone 0.90), with the mean log10(1 - R2)
+        -3.94 against -4.00 (compact alone -3.97) and the worst R2 0.99960 against 0.99951; the changes per fit
+        are of the size of the fit's sensitivity to rounding (about 1e-4 of R2).
     patience : int
         Adam epochs without validation improvement before Adam stops (a tenth of it for L-BFGS steps).
     lbfgs_steps : int
-        Full-batch L-BFGS steps (20 iterations each, strong-Wolfe line search) that polish the best Adam
-        weights, with the same early stopping on the validation split; 0 = Adam only. The polishing is most
+        Full-batch L-BFGS steps (20 iterations each, strong-Wolfe line search, 50 pairs of memory:
+        :class:`_CompactLBFGS`) that polish the best Adam weights, with the same early stopping on the
+        validation split; 0 = Adam only. The polishing is most
         of the fit time (on the sun-planet pool of benchmarks/bench_adaptive.py, 250 points: 16.3 s of CPU with
         150 steps, 8.6 s with 50; test R2 0.99974 / 0.99998 and 0.99975 / 0.99997 for h_c / friction), so the
         default is 50.
