@@ -70,6 +70,50 @@ class _FlatNetwork:
         return x
 
 
+class _Adam:
+    """Adam (Kingma & Ba 2015) on one tensor with the learning rate halved on a validation plateau: the arithmetic
+    of ``torch.optim.Adam`` (its single-tensor CPU path, L2 ``weight_decay``) and of
+    ``torch.optim.lr_scheduler.ReduceLROnPlateau`` (mode min, relative threshold 1e-4, no cooldown), written out:
+    constructing the first ``torch.optim`` optimiser of a process imports torch's compiler stack (about 1.8 s of
+    CPU time, as much as a quarter of a Table 1 fit)."""
+
+    def __init__(self, torch, param, lr: float, weight_decay: float, patience: int, factor=0.5, min_lr=1e-6):
+        self.torch, self.param, self.lr, self.weight_decay = torch, param, float(lr), float(weight_decay)
+        self.exp_avg = torch.zeros_like(param, memory_format=torch.preserve_format)
+        self.exp_avg_sq = torch.zeros_like(param, memory_format=torch.preserve_format)
+        self.n_steps = 0
+        self.patience, self.factor, self.min_lr = int(patience), float(factor), float(min_lr)
+        self.best, self.n_bad = float("inf"), 0
+
+    def step(self) -> None:
+        """One update from ``param.grad`` (torch's ``_single_tensor_adam`` with betas 0.9, 0.999, eps 1e-8)."""
+        beta1, beta2 = 0.9, 0.999
+        with self.torch.no_grad():
+            grad = self.param.grad
+            if self.weight_decay != 0:
+                grad = grad.add(self.param, alpha=self.weight_decay)
+            self.n_steps += 1
+            self.exp_avg.lerp_(grad, 1 - beta1)
+            self.exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+            step = float(self.n_steps)
+            step_size = self.lr / (1 - beta1**step)
+            denom = (self.exp_avg_sq.sqrt() / (1 - beta2**step) ** 0.5).add_(1e-8)
+            self.param.addcdiv_(self.exp_avg, denom, value=-step_size)
+
+    def plateau(self, metric: float) -> None:
+        """The scheduler's step: halve the learning rate (not below ``min_lr``) after more than ``patience``
+        epochs without a relative improvement of 1e-4."""
+        if metric < self.best * (1.0 - 1e-4):
+            self.best, self.n_bad = metric, 0
+        else:
+            self.n_bad += 1
+        if self.n_bad > self.patience:
+            new_lr = max(self.lr * self.factor, self.min_lr)
+            if self.lr - new_lr > 1e-8:
+                self.lr = new_lr
+            self.n_bad = 0
+
+
 class _CompactLBFGS:
     """Full-batch L-BFGS of torch's ``torch.optim.LBFGS`` (strong-Wolfe line search) with the inverse-Hessian
     product in compact form.
@@ -371,11 +415,7 @@ class MLP(Surrogate):
         """Adam epochs with learning-rate halving and early stopping; the best validation loss and weights."""
         xt, yt, xv, yv = data
         n_train = xt.shape[0]
-        opt = torch.optim.Adam([net.flat], lr=float(self.learning_rate),
-                               weight_decay=float(self.weight_decay))
-        sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=0.5,
-                                                           patience=max(1, int(self.patience) // 4),
-                                                           min_lr=1e-6)
+        opt = _Adam(torch, net.flat, self.learning_rate, self.weight_decay, patience=max(1, int(self.patience) // 4))
         best, best_state, best_epoch, stale = np.inf, None, 0, 0
         batch = None if self.batch_size is None else int(self.batch_size)
         epoch = 0
@@ -384,13 +424,13 @@ class MLP(Surrogate):
             starts = range(0, n_train, batch) if batch else [0]
             for s in starts:
                 idx = order[s:s + batch] if batch else slice(None)
-                opt.zero_grad()
+                net.flat.grad = None
                 loss = torch.mean((net(xt[idx]) - yt[idx]) ** 2)
                 loss.backward()
                 opt.step()
             with torch.no_grad():
                 vloss = float(torch.mean((net(xv) - yv) ** 2))
-            sched.step(vloss)
+            opt.plateau(vloss)
             if vloss < best * (1.0 - 1e-6):
                 best, best_epoch, stale = vloss, epoch, 0
                 best_state = net.flat.detach().cpu().clone()
