@@ -149,3 +149,37 @@ def test_init_model_starts_from_the_fitted_network_in_the_new_scaling():
     np.testing.assert_allclose(warm.predict(X), init.predict(X), rtol=0, atol=1e-5)
     with pytest.raises(ValueError, match="hidden widths"):
         _small(hidden=(8,), init_model=init, max_epochs=1).fit(X, Y)
+
+
+def test_adam_and_the_plateau_halving_are_torchs_bit_for_bit():
+    # reference: torch.optim.Adam (L2 weight decay) with ReduceLROnPlateau(factor 0.5, min_lr 1e-6) on a small
+    # network; the validation metric plateaus, so the learning rate is halved several times on the way
+    import torch
+
+    from surrogates.mlp import _Adam, _FlatNetwork
+
+    torch.manual_seed(0)
+    seq = torch.nn.Sequential(torch.nn.Linear(2, 8), torch.nn.SiLU(), torch.nn.Linear(8, 1))
+    x = torch.linspace(-1, 1, 40).reshape(20, 2)
+    y = torch.sin(3 * x[:, :1]) * x[:, 1:]
+    runs = []
+    for ours in (False, True):
+        net = _FlatNetwork(torch, seq, "silu", "cpu", torch.float32)
+        if ours:
+            opt = _Adam(torch, net.flat, 0.05, 1e-4, patience=3)
+        else:
+            ref = torch.optim.Adam([net.flat], lr=0.05, weight_decay=1e-4)
+            sched = torch.optim.lr_scheduler.ReduceLROnPlateau(ref, factor=0.5, patience=3, min_lr=1e-6)
+        lrs = []
+        for _ in range(150):
+            net.flat.grad = None
+            torch.mean((net(x) - y) ** 2).backward()
+            opt.step() if ours else ref.step()
+            with torch.no_grad():
+                metric = float(torch.mean((net(x[::2]) - y[::2]) ** 2))
+            opt.plateau(metric) if ours else sched.step(metric)
+            lrs.append(opt.lr if ours else ref.param_groups[0]["lr"])
+        runs.append((net.flat.detach().numpy().copy(), lrs))
+    assert len(set(runs[0][1])) > 3  # the plateau halving was exercised
+    assert runs[0][1] == runs[1][1]
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
