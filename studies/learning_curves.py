@@ -13,6 +13,14 @@ Training sets of a curve:
   so the curve is that of a random design of n points, a little pessimistic against a fresh n-point LHS; it
   costs no oracle call. ``benchmarks/bench_adaptive.py`` draws a fresh LHS per n (from a solved pool) instead.
 
+Warm starts: the sizes are fitted in increasing order and each GP fit starts its likelihood optimiser from the
+hyperparameters of the fit at the previous (smaller, nested) size, one local optimisation without restarts
+(:data:`WARM`), as the adaptive design does from round to round. The start uses no point beyond the first n, so a
+curve value still says what n points give; the smallest size is fitted cold. The MLP is refitted cold: started
+from the previous size's network (``MLP(init_model=...)``) with fewer Adam epochs it saved about 10 % of the curve's
+time on Table 1's datasets and lost up to 8e-4 of test R2 at n = 135 (the network of 20 points is a poor start).
+``warm=False`` refits every size from the defaults.
+
 Written files: ``learning_curves.csv`` (one row per pair x design x n x family x output) and
 ``learning_curves_<pair>.png`` (1 - R2, NRMSE and max error / range against n, log scales).
 """
@@ -30,10 +38,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from surrogates.compare import compare_families  # noqa: E402
+from surrogates.compare import compare_families, parse_family  # noqa: E402
 from tehl_solver.variables import INPUTS, OUTPUTS  # noqa: E402
 
-__all__ = ["COLUMNS", "curve_sizes", "learning_curve", "plot_learning_curves", "table1_curves", "write_learning_curves"]
+__all__ = ["COLUMNS", "WARM", "curve_sizes", "learning_curve", "plot_learning_curves", "table1_curves",
+           "write_learning_curves"]
+
+WARM = {"gp": {"n_restarts": 0}}
+"""Parameters of a warm-started fit per family besides its start (``theta0``, the previous size's ``theta_``): a
+GP runs one local optimisation from the previous size's hyperparameters instead of 1 + 3 starts."""
 
 COLUMNS = ("pair", "design", "n", "family", "output", "r2", "rmse", "nrmse", "max_abs_error", "fit_time_s")
 
@@ -50,9 +63,21 @@ def curve_sizes(n_total: int, steps: Sequence[int] | None = None, k: int = 4, n_
     return steps
 
 
+def _warm_params(families: Sequence[str], models: Mapping, params: Mapping[str, dict]) -> dict[str, dict]:
+    """``params`` with the warm start of each specification of a :data:`WARM` family fitted in ``models``."""
+    out = {spec: dict(p) for spec, p in params.items()}
+    for spec in families:
+        family = parse_family(spec)[0]
+        model = models.get(spec)
+        if model is None or family not in WARM:
+            continue
+        out[spec] = {**out.get(spec, {}), **WARM[family], "theta0": model.theta_}
+    return out
+
+
 def learning_curve(pair: str, design: str, X, Y, Xt, Yt, sizes: Sequence[int], families: Sequence[str], *,
-                   box=None, params: Mapping[str, dict] | None = None, known: pd.DataFrame | None = None
-                   ) -> pd.DataFrame:
+                   box=None, params: Mapping[str, dict] | None = None, known: pd.DataFrame | None = None,
+                   warm: bool = True) -> pd.DataFrame:
     """Scores of ``families`` fitted on the first n rows of ``(X, Y)`` for each n in ``sizes``, on ``(Xt, Yt)``.
 
     Parameters
@@ -69,19 +94,23 @@ def learning_curve(pair: str, design: str, X, Y, Xt, Yt, sizes: Sequence[int], f
         As in :func:`surrogates.compare.compare_families`.
     known : DataFrame, optional
         Rows already scored (Table 1's full-size fits, columns of :data:`COLUMNS`), used for the size they have.
+    warm : bool
+        Start each GP fit from the fit at the previous size (see the module's docstring).
     """
     X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
-    rows = []
-    for n in sizes:
+    rows, fit_params = [], dict(params or {})
+    for n in sorted(sizes):
         if known is not None and (known["n"] == n).any():
             rows.append(known[known["n"] == n])
             continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # skipped families are logged by compare_families
             try:
-                cmp = compare_families(X[:n], Y[:n], Xt, Yt, families, box=box, params=dict(params or {}))
+                cmp = compare_families(X[:n], Y[:n], Xt, Yt, families, box=box, params=fit_params)
             except ValueError:
                 continue  # no family can be fitted on this few points
+        if warm:
+            fit_params = _warm_params(families, cmp.models, dict(params or {}))
         t = cmp.table.assign(pair=pair, design=design, n=int(n))
         rows.append(t[list(COLUMNS)])
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(COLUMNS))
@@ -131,9 +160,10 @@ def write_learning_curves(table: pd.DataFrame, out_dir: Path, target_r2: float |
 
 
 def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.DataFrame, *, box=None,
-                  params: Mapping[str, dict] | None = None, k: int = 3) -> pd.DataFrame:
+                  params: Mapping[str, dict] | None = None, k: int = 3, warm: bool = True) -> pd.DataFrame:
     """The learning curve of a Table 1 training dataset: the adaptive rounds' sizes when the dataset is adaptive,
-    else ``k`` nested prefixes of the Latin hypercube; the full size is taken from Table 1's own fits."""
+    else ``k`` nested prefixes of the Latin hypercube; the full size is taken from Table 1's own fits; ``warm`` as
+    in :func:`learning_curve`."""
     frame = train.frame.sort_values("index")
     ok = frame[frame["status"] == "ok"]
     X, Y = ok[list(INPUTS)].to_numpy(dtype=float), ok[list(OUTPUTS)].to_numpy(dtype=float)
@@ -145,4 +175,5 @@ def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.Dat
     steps = None if history is None else [int(n_ok_before[h["n_points"] - 1]) for h in history]
     sizes = curve_sizes(len(ok), steps, k=k)
     known = table.assign(pair=pair, design=design, n=len(ok))[list(COLUMNS)]
-    return learning_curve(pair, design, X, Y, Xt, Yt, sizes, families, box=box, params=params, known=known)
+    return learning_curve(pair, design, X, Y, Xt, Yt, sizes, families, box=box, params=params, known=known,
+                          warm=warm)
