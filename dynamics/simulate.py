@@ -188,9 +188,8 @@ def simulate(gearbox, speed_rpm: float, torque_nm: float, *, duration: float = 0
         becomes the input torque times ratio and efficiency); it starts at the mean loss of the static state.
     contact_solve : str
         How each lubricated tooth pair's contact equation F = k (c0 + h_c(F / b)) is solved: ``"read"`` off the
-        film table's nodes (default), ``"newton"``, the iteration it is checked against, or ``"series"``, the read
-        with its cell root by an inverse series (no exponential; forces within about 1e-8 of the read's)
-        (:mod:`dynamics.integrate`); the read and Newton results agree to about 1e-10 of the force.
+        film table's nodes (default), ``"newton"``, the iteration it is checked against, or ``"series"`` (the
+        read's cell root by a series, :mod:`dynamics.integrate`); all within about 1e-8 of the largest force.
 
     Raises
     ------
