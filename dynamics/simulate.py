@@ -189,7 +189,7 @@ def simulate(gearbox, speed_rpm: float, torque_nm: float, *, duration: float = 0
     contact_solve : str
         How each lubricated tooth pair's contact equation F = k (c0 + h_c(F / b)) is solved: ``"read"`` off the
         film table's nodes (default), ``"newton"``, the iteration it is checked against, or ``"series"`` (the
-        read's cell root by a series, :mod:`dynamics.integrate`); all within about 1e-8 of the largest force.
+        read's cell root by a series, :mod:`dynamics.integrate`); all within about 5e-8 of the largest force.
 
     Raises
     ------
