@@ -4,6 +4,9 @@ PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 OUT ?= out
+# pytest-xdist workers of `make test`: one per core (auto); `make test TEST_WORKERS=0` runs the suite in one process.
+# --dist loadfile keeps each test file on one worker, so that its module fixtures are built once.
+TEST_WORKERS ?= auto
 
 .PHONY: run test setup clean
 
@@ -19,7 +22,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 clean:
 	rm -rf $(VENV) $(OUT) *.egg-info
