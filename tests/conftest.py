@@ -6,6 +6,7 @@ import re
 
 import pytest
 
+from doe.progress import set_quiet
 from dynamics.gearbox import default_gearbox_text, load_gearbox, parse_gearbox
 
 SIMPLE_TOML_CHANGES = {
@@ -32,6 +33,17 @@ def set_key(text: str, key: str, value: str) -> str:
     if count != 1:
         raise AssertionError(f"test fixture: key {key!r} not found")
     return new
+
+
+@pytest.fixture(autouse=True)
+def _progress_shown():
+    """Each test starts with the progress displays on: the CLI's ``--quiet`` sets a process-wide flag
+    (:func:`doe.progress.set_quiet`) that outlives the invocation, and a test run after one with ``--quiet`` then
+    saw no step lines. pytest-xdist runs each worker's files in an order that depends on timing, so such a leak
+    fails at random; the flag is reset after each test too."""
+    set_quiet(False)
+    yield
+    set_quiet(False)
 
 
 @pytest.fixture(scope="session")
