@@ -742,8 +742,8 @@ def _advance(q, v, z, wstate, dt, n_steps, s_, load_integral, sqtab, doff=None):
     phase_prev = _start_phases(s_.prm)
     for step in range(n_steps):
         t = step * dt
-        _rhs(t, q, v, s_, wstate, k1v, force, wnew, -load_integral * z, sqtab, doff)
-        bad, z = _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, work, doff)
+        _rhs(t, q, v, s_, wstate, k1v, force, wnew, -load_integral * z, sqtab, doff, None)
+        bad, z = _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, work, doff, None)
         if bad:
             return step, z
         _carry_loads((step + 1) * dt, s_, wstate, wnew, phase_prev)
@@ -772,8 +772,9 @@ def kernel_force(arrays: KernelArrays, q, v, t: float, wstate=None, load_integra
     nd, nm = arrays.minv.size, arrays.H.shape[0]
     w = np.zeros((nm, MAX_PAIRS)) if wstate is None else np.asarray(wstate, dtype=float)
     acc, force, wnew = np.zeros(nd), np.zeros(nm), np.zeros((nm, MAX_PAIRS))
-    _rhs(float(t), np.asarray(q, float), np.asarray(v, float), compiled, w, acc, force, wnew,
-         -float(arrays.load_integral) * load_integral_state, _squeeze_table(arrays), _offsets(arrays))
+    # writable copies and an explicit None: the signature of the kernel's own calls (no extra compilation)
+    _rhs(float(t), np.array(q, float), np.array(v, float), compiled, w, acc, force, wnew,
+         -float(arrays.load_integral) * load_integral_state, _squeeze_table(arrays), _offsets(arrays), None)
     return acc / arrays.minv, force, wnew
 
 
@@ -944,8 +945,8 @@ def _loads_at(Q, V, Z, W, s_, load_integral, sqtab, doff=None):
         w1 = np.zeros((nm, MAX_PAIRS))
         q = Q[b].copy()
         v = V[b].copy()
-        _rhs(0.0, q, v, s_, w0, acc, force, w1, -load_integral * Z[b], sqtab, doff)
-        _rhs(0.0, q, v, s_, w1, acc, force, w0, -load_integral * Z[b], sqtab, doff)
+        _rhs(0.0, q, v, s_, w0, acc, force, w1, -load_integral * Z[b], sqtab, doff, None)
+        _rhs(0.0, q, v, s_, w1, acc, force, w0, -load_integral * Z[b], sqtab, doff, None)
         W[b] = w0
 
 

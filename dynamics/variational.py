@@ -156,7 +156,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     t1v, t2v, t3v, t4v, t2q, t3q, tqt, tvt, dload, dzs, work = tw
     nd, nc = dq.shape
     lc = s_.load_dof if s_.load_dof >= 0 else 0
-    _rhs(t, q, v, s_, wstate, k1v, force, wnew, -li * z, sqtab, doff)
+    _rhs(t, q, v, s_, wstate, k1v, force, wnew, -li * z, sqtab, doff, None)
     for c in range(nc):
         dload[c] = -li * dz[c]
         dzs[0, c] = dq[lc, c]
@@ -165,7 +165,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     _tangent_stage(q, v, 0.5 * dt, dq, dv, qt, tqt)
     _tangent_stage(v, k1v, 0.5 * dt, dv, t1v, vt, tvt)
     z2 = qt[lc]
-    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k2v, force, wnew, -li * (z + 0.5 * dt * z1), sqtab, doff)
+    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k2v, force, wnew, -li * (z + 0.5 * dt * z1), sqtab, doff, None)
     for c in range(nc):
         dload[c] = -li * (dz[c] + 0.5 * dt * dzs[0, c])
         dzs[1, c] = tqt[lc, c]
@@ -175,7 +175,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     _tangent_stage(q, k2q, 0.5 * dt, dq, t2q, qt, tqt)
     _tangent_stage(v, k2v, 0.5 * dt, dv, t2v, vt, tvt)
     z3 = qt[lc]
-    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k3v, force, wnew, -li * (z + 0.5 * dt * z2), sqtab, doff)
+    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k3v, force, wnew, -li * (z + 0.5 * dt * z2), sqtab, doff, None)
     for c in range(nc):
         dload[c] = -li * (dz[c] + 0.5 * dt * dzs[1, c])
         dzs[2, c] = tqt[lc, c]
@@ -185,7 +185,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     _tangent_stage(q, k3q, dt, dq, t3q, qt, tqt)
     _tangent_stage(v, k3v, dt, dv, t3v, vt, tvt)
     z4 = qt[lc]
-    _rhs(t + dt, qt, vt, s_, wstate, k4v, force, wnew, -li * (z + dt * z3), sqtab, doff)
+    _rhs(t + dt, qt, vt, s_, wstate, k4v, force, wnew, -li * (z + dt * z3), sqtab, doff, None)
     for c in range(nc):
         dload[c] = -li * (dz[c] + dt * dzs[2, c])
         dzs[3, c] = tqt[lc, c]
