@@ -241,12 +241,11 @@ class MLP(Surrogate):
     weight_decay : float
         L2 penalty of Adam [-].
     max_epochs : int
-        Upper bound of Adam epochs. The default 600 (it was 1500) leaves the fine convergence to the L-BFGS
-        polishing, which is several times cheaper per unit of progress there: on Table 1's datasets (n = 250,
-        seeds 0-2 of the three pairs, 18 test R2), 600 epochs and the compact L-BFGS took 0.59 of the training
-        CPU time of 1500 epochs and torch's LBFGS (the compact L-BFGS alone 0.90), with the mean log10(1 - R2)
-        -3.94 against -4.00 (compact alone -3.97) and the worst R2 0.99960 against 0.99951; the changes per fit
-        are of the size of the fit's sensitivity to rounding (about 1e-4 of R2).
+        Upper bound of Adam epochs (default 1500). 600 epochs with the compact L-BFGS polish took 0.59 of the
+        training CPU time of 1500 epochs and torch's LBFGS on Table 1's datasets (n = 250, seeds 0-2 of the three
+        pairs), but in the main job it lowered the best family's test R2 of the planet-ring friction by 1.2e-4
+        (0.99982 to 0.99969; 1500 epochs: 0.99982), so the default stays at 1500; with the compact L-BFGS a fit
+        costs about 1.3x the 600-epoch one.
     patience : int
         Adam epochs without validation improvement before Adam stops (a tenth of it for L-BFGS steps).
     lbfgs_steps : int
@@ -288,7 +287,7 @@ class MLP(Surrogate):
     family = "mlp"
 
     def __init__(self, hidden=(64, 64, 64), activation="silu", learning_rate=3e-3, weight_decay=0.0,
-                 max_epochs=600, patience=300, lbfgs_steps=50, validation_fraction=0.15, batch_size=None,
+                 max_epochs=1500, patience=300, lbfgs_steps=50, validation_fraction=0.15, batch_size=None,
                  random_state=0, device="cpu", dtype="float32", n_threads=1, init_model=None, log_inputs="auto",
                  asinh_inputs="auto", log_outputs="auto", per_load_outputs="auto", mirror_input=None,
                  odd_outputs=("friction",),
