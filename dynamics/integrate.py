@@ -416,6 +416,18 @@ def _lubricated_pair_newton(hctab, cotab, fwtab, fexp, sqtab, prm, wgrid, m, x, 
 
 
 @nb.njit(cache=True, fastmath=_FAST, inline="always")
+def _dry_pair_force(k, cj, c_drive, c_back, dd):
+    """A dry tooth pair's force [N]: spring k [N/m] on the closure of the drive flank ``c_drive`` or, if that is
+    open, of the back flank ``c_back`` [m], with the damping cj [N s/m] on the deflection rate dd [m/s]; the
+    contact only pushes (no tension), and zero inside the backlash."""
+    if c_drive > 0.0:
+        return max(k * c_drive + cj * dd, 0.0)
+    if c_back > 0.0:
+        return -max(k * c_back - cj * dd, 0.0)
+    return 0.0
+
+
+@nb.njit(cache=True, fastmath=_FAST, inline="always")
 def _pair_force(spring, flank, co, k, dd, w, fexp, sqtab, prm, m, ci, ci1, cf, sw, nw):
     """Contact force [N] of a lubricated pair from its spring force [N], flank and film compliance co [m/N], at
     tooth stiffness k [N/m], deflection rate dd [m/s] and previous load w [N/m]: the damping acts on the series
@@ -550,14 +562,7 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
                                         sqtab, prm, m, ci, ci1, cf, n + g, nw)
                     wnew[m, j] = spring / width  # the load the film carries: the spring force it was solved with
                 else:
-                    cj = cm * k / kref
-                    c = d - hb - e
-                    if c > 0.0:
-                        f = max(k * c + cj * dd, 0.0)
-                    else:
-                        c = -d - hb - e
-                        if c > 0.0:
-                            f = -max(k * c - cj * dd, 0.0)
+                    f = _dry_pair_force(k, cm * k / kref, d - hb - e, -d - hb - e, dd)
                     wnew[m, j] = abs(f) / width
                 total += f
                 if f != 0.0:

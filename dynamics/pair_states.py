@@ -50,6 +50,7 @@ from dynamics.integrate import (
     _cell,
     _compile,
     _constant_mesh,
+    _dry_pair_force,
     _film_at,
     _film_read,
     _interp,
@@ -135,14 +136,7 @@ def _pairs_at(b, t, q, v, s_, sqtab, doff, X, F, FF, HC, UV):
                 if spring > 0.0:
                     HC[b, m, j] = hc
             else:
-                cj = prm[m, P_CM] * k / kref
-                c = d - hb - e
-                if c > 0.0:
-                    f = max(k * c + cj * dd, 0.0)
-                else:
-                    c = -d - hb - e
-                    if c > 0.0:
-                        f = -max(k * c - cj * dd, 0.0)
+                f = _dry_pair_force(k, prm[m, P_CM] * k / kref, d - hb - e, -d - hb - e, dd)
             X[b, m, j] = x
             F[b, m, j] = f
             if f != 0.0:

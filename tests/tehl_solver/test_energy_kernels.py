@@ -155,17 +155,8 @@ def test_the_stagnation_rule_lets_a_steadily_converging_heavy_point_finish_its_d
 
     assert thermal_loop._progressing([8.0, 7.0, 5.0, 4.0, 3.9])
     assert not thermal_loop._progressing([8.0, 7.0, 5.0, 4.5, 4.1]) and not thermal_loop._progressing([8.0, 3.0])
-    solve_mod = importlib.import_module("tehl_solver.solve")
     c = Contact(R=0.011443, u_e=21.34, srr=-1.16, w=3.62e5)
-    passes = []
-    inner = solve_mod._thermal
-
-    def counted(*args, **kwargs):
-        out = inner(*args, **kwargs)
-        passes.append((args[2], out[3], out[5]))
-        return out
-
-    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    passes = _count_thermal_passes(monkeypatch)
     r = solve(c)
     assert len(passes) == 1 and passes[0][0] is False and passes[0][1] > 20 and passes[0][2]
     monkeypatch.setattr(thermal_loop, "_PROGRESS", 0.0)  # the rule off: the stagnation hands over at iteration 20
@@ -200,17 +191,8 @@ def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteratio
     answer is the same (to rounding) as with the rule off."""
     from tehl_solver import Contact, solve
 
-    solve_mod = importlib.import_module("tehl_solver.solve")
     c = Contact(R=0.0030671547207441873, u_e=1.8907076661382867, srr=0.8633847588065287, w=363128.6310791348)
-    passes = []
-    inner = solve_mod._thermal
-
-    def counted(*args, **kwargs):
-        out = inner(*args, **kwargs)
-        passes.append((args[2], out[3], out[5]))
-        return out
-
-    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    passes = _count_thermal_passes(monkeypatch)
     r = solve(c)
     assert [(p[0], p[1]) for p in passes[:1]] == [(False, thermal_loop._STALL_AT)] and passes[-1][0] and passes[-1][2]
     monkeypatch.setattr(thermal_loop, "_STALL_AT", 10**6)  # the rule off: the default pass runs to its 60th iteration
@@ -219,3 +201,17 @@ def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteratio
     assert passes[0][:2] == (False, 60) and passes[-1][2]
     for name in ("h_c", "h_min", "friction", "p_max", "dT_oil_max"):
         assert_allclose(getattr(r, name), getattr(ref, name), rtol=1e-9)
+
+
+def _count_thermal_passes(monkeypatch) -> list:
+    """Record (robust, iterations, converged) of every thermal pass that :func:`tehl_solver.solve` runs."""
+    solve_mod = importlib.import_module("tehl_solver.solve")
+    passes, inner = [], solve_mod._thermal
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        passes.append((args[2], out[3], out[5]))
+        return out
+
+    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    return passes
