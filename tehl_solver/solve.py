@@ -30,6 +30,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import thermal_loop
 from .contact import Contact
 from .errors import ConvergenceError
 from .film_formulas import gupta_thermal_factor
@@ -349,8 +350,10 @@ def _solve(
     elif not thermal:
         converged, iterations, residual, out = True, iso.iterations, iso.residual, iso
     else:
-        out, T, _, iterations, residual, converged = _thermal(s, rheology, robust or warm_failed, iso)
-        if not converged and not (robust or warm_failed):
+        # a heavily loaded point takes the robust settings from the start (thermal_loop._ROBUST_PH)
+        robust_start = robust or warm_failed or s.ph > thermal_loop._ROBUST_PH
+        out, T, _, iterations, residual, converged = _thermal(s, rheology, robust_start, iso)
+        if not converged and not robust_start:
             out, T, _, it2, residual, converged = _thermal(s, rheology, True, iso)
             iterations += it2
         if not converged:  # an extreme point on which the robust mixing flip-flops: heavier damping, once more

@@ -45,6 +45,12 @@ _TRUST_K = 40.0
 #: (instead of after 20 iterations; the robust settings converge those points in a few iterations)
 _DIVERGE = 2.5
 _DIVERGE_K = 20.0
+#: a cold start of a point whose Hertz pressure [Pa] exceeds _ROBUST_PH takes the robust settings from the first
+#: iteration (:func:`tehl_solver.solve`): above ~1.8 GPa most default passes diverge or stagnate and hand over to the
+#: robust pass, which starts again from the isothermal solution (the same pass, so the same answer, without the
+#: default pass before it), and the robust settings converge the others in about as many iterations as the default
+#: ones, to the robust tolerance
+_ROBUST_PH = 1.8e9
 #: a default-settings iteration from the 20th on whose outputs still change by more than 30 times the tolerance is
 #: stagnating, and hands over to the robust retry, unless its temperature change [K] has fallen by the factor
 #: _PROGRESS over the last _PROGRESS_SPAN iterations (a slowly converging heavy point, which the robust retry would
