@@ -12,8 +12,10 @@ pure function of its arguments (deterministic, picklable arguments and result), 
 processes.
 
 Robustness: a point whose default solve fails (or whose thermal iteration stagnates) is retried automatically
-with the robust settings, and a point that these leave unconverged once more with heavier mixing (0.2); a caller
-may retry with ``grid="fine"`` (481 nodes) and/or ``robust=True``.
+with the robust settings, and a point that these leave unconverged once more with heavier mixing (0.2); a cold
+start above a Hertz pressure of 1.8 GPa (``thermal_loop._ROBUST_PH``), where most default passes end that way,
+takes the robust settings from the first iteration. A caller may retry with ``grid="fine"`` (481 nodes) and/or
+``robust=True``.
 
 Thermal iteration: Newton pressure solve (a few chord steps) -> flow across the film (Eyring wall stress,
 velocity, effective viscosity) -> energy equation -> Anderson mixing of the temperatures and Eyring factors,
@@ -258,7 +260,8 @@ def solve(
     robust : bool
         Retry settings from the start (slower): small Newton steps, more damped Anderson mixing, more thermal
         iterations and the exact (dense) moving-heat-source coupling of the walls. A default solve that fails
-        or stagnates already retries this way by itself (and then with mixing 0.2) before it reports failure.
+        or stagnates already retries this way by itself (and then with mixing 0.2) before it reports failure, and
+        the thermal iteration of a cold start above 1.8 GPa Hertz pressure takes these settings from the start.
     initial : TEHLResult, optional
         Converged solution of a neighbouring operating point (same lubricant and solids) to start from (warm
         start, :mod:`tehl_solver.warm`): its pressure, film and temperatures in Hertz units replace the dry

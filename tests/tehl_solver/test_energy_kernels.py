@@ -188,11 +188,16 @@ def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteratio
     """A heavy point (R = 3.1 mm, p_h ~ 2.1 GPa) whose default pass hovers with output changes of 1-30x the
     tolerance and a flat temperature change of 2-6 K per iteration: it hands over to the robust retry at the 30th
     iteration instead of running to the 60th; the robust retry starts from the isothermal solution either way, so the
-    answer is the same (to rounding) as with the rule off."""
+    answer is the same (to rounding) as with the rule off. (The point is above ``_ROBUST_PH``: with that rule on, it
+    runs the same robust pass alone, so the same answer again.)"""
     from tehl_solver import Contact, solve
 
     c = Contact(R=0.0030671547207441873, u_e=1.8907076661382867, srr=0.8633847588065287, w=363128.6310791348)
     passes = _count_thermal_passes(monkeypatch)
+    heavy = solve(c)
+    assert [p[0] for p in passes] == [True] and passes[0][2]
+    monkeypatch.setattr(thermal_loop, "_ROBUST_PH", float("inf"))  # the default pass, whose rule this test is about
+    passes.clear()
     r = solve(c)
     assert [(p[0], p[1]) for p in passes[:1]] == [(False, thermal_loop._STALL_AT)] and passes[-1][0] and passes[-1][2]
     monkeypatch.setattr(thermal_loop, "_STALL_AT", 10**6)  # the rule off: the default pass runs to its 60th iteration
@@ -201,6 +206,7 @@ def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteratio
     assert passes[0][:2] == (False, 60) and passes[-1][2]
     for name in ("h_c", "h_min", "friction", "p_max", "dT_oil_max"):
         assert_allclose(getattr(r, name), getattr(ref, name), rtol=1e-9)
+        assert getattr(heavy, name) == getattr(r, name)
 
 
 def _count_thermal_passes(monkeypatch) -> list:
