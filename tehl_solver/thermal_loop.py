@@ -51,6 +51,14 @@ _DIVERGE_K = 20.0
 #: default pass before it), and the robust settings converge the others in about as many iterations as the default
 #: ones, to the robust tolerance
 _ROBUST_PH = 1.8e9
+#: a robust-settings iteration whose temperature change [K] grows by more than the factor _REJECT over the last
+#: one's, to more than _REJECT_K, is rejected: the iteration goes back to the iterate before it (with its map value)
+#: and takes a plain damped step from there, the mixing history left as it was; never twice in a row. A safeguard of
+#: the Anderson step in the sense of Zhang, O'Donoghue & Boyd (2020, SIAM J. Optim. 30: 3170-3197): an extrapolation
+#: that makes the residual jump does not enter the history that the next steps are fitted to (a fresh history
+#: instead was tried: one envelope corner then needed 226 instead of 77 iterations)
+_REJECT = 2.0
+_REJECT_K = 50.0
 #: a default-settings iteration from the 20th on whose outputs still change by more than 30 times the tolerance is
 #: stagnating, and hands over to the robust retry, unless its temperature change [K] has fallen by the factor
 #: _PROGRESS over the last _PROGRESS_SPAN iterations (a slowly converging heavy point, which the robust retry would
@@ -163,13 +171,8 @@ def _smooth(a: np.ndarray) -> np.ndarray:
 
 def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: float | None = None):
     lub, c = s.lub, s.contact
-    n = s.grid.n
-    nz = s.layers
-    Z, wz = layer_weights(nz)
-    T = np.full((n, nz), c.T0) if T_start is None else T_start
-    lf = np.zeros((n, nz))  # log of the Eyring factor eta*/eta
-    if T_start is not None:  # warm start: the Eyring factors of the starting pressure and temperatures
-        lf = _eyring_log_factor(s, iso.P, iso.H, T, rheology)
+    Z, wz = layer_weights(s.layers)
+    T, lf = _start(s, iso, T_start, rheology)  # temperatures [K] and the log of the Eyring factor eta*/eta
     prm = _energy_parameters(s)
     P, H0 = iso.P, iso.H0
     mixer = _Anderson(depth=_DEPTH, beta=beta if beta is not None else _MIXING[1] if robust else _MIXING[0])
@@ -178,13 +181,11 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
     prev = (math.inf, math.inf, math.inf)
     tol = _TOL[1] if robust else _TOL[0]
     change = math.inf
-    i0 = int(np.argmin(np.abs(s.grid.X)))
-    flow = None
-    out = iso
+    i0, flow, out = int(np.argmin(np.abs(s.grid.X))), None, iso
     # a warm start is near the solution: the conservative rows from the first iteration on
     dT = math.inf if T_start is None else 0.5 * _SWITCH_K
     conservative = _SCHEME == "advective"  # True once on the final rows
-    final_failed, dT_history = False, []
+    final_failed, dT_history, saved, rejected = False, [], None, False
     for outer in range(1, max_outer + 1):
         factor = np.exp(lf)
         # inexact inner solves: a few chord Newton steps while the temperatures move by more than _SETTLED_K, more
@@ -214,6 +215,12 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
             return out, T, flow, outer, math.inf, False
         dT_last = dT
         dT = float(np.max(np.abs(T_new - T)))
+        if robust and _REJECT and saved and not rejected and dT > _REJECT_K and dT > _REJECT * dT_last:
+            T, lf, T_new, lf_new, out = saved  # rejected: a plain damped step from the iterate before
+            P, H0, dT, rejected = out.P, out.H0, dT_last, True
+            T, lf = _mix(_Anderson(_DEPTH, mixer.beta), T, lf, T_new, lf_new, c.T0)  # the history stays as it was
+            continue
+        saved, rejected = (T, lf, T_new, lf_new, out), False
         dT_history.append(dT)
         if not robust and _DIVERGE and outer >= 3 and dT > _DIVERGE_K and dT > _DIVERGE * dT_last:
             return out, T, flow, outer, math.inf, False  # diverging: the robust retry instead
@@ -239,6 +246,14 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
                 return final, T, flow, outer, max(change, final.residual), final.converged
             final_failed = True  # tried once for unconverged inner solves; next time only after one converges
     return out, T, flow, outer, change, False
+
+
+def _start(s: _Setup, iso, T_start, rheology: str):
+    """Starting temperatures [K] and Eyring log factors of a thermal pass: T0 and 0 (Newtonian) from a cold start;
+    a warm start's temperatures and the Eyring factors of its pressure and temperatures."""
+    if T_start is None:
+        return np.full((s.grid.n, s.layers), s.contact.T0), np.zeros((s.grid.n, s.layers))
+    return T_start, _eyring_log_factor(s, iso.P, iso.H, T_start, rheology)
 
 
 def _default_tolerance(outer: int, change: float, tol: float, dT_history: list[float]) -> float | None:

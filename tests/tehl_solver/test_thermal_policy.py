@@ -83,3 +83,27 @@ def test_a_heavy_point_that_converged_in_its_default_pass_is_at_least_as_close_t
     e_new, e_old = _errors(r, tight), _errors(old, tight)
     assert np.all(e_new <= e_old), (e_new, e_old)
     assert e_new.max() < 2e-4
+
+
+def test_a_rejected_anderson_step_keeps_the_robust_pass_off_a_false_convergence(monkeypatch):
+    """p_h = 1.9 GPa, srr = -0.14 (R = 2.7 mm, u_e = 5.3 m/s): without the safeguard (``_REJECT`` 0) the robust pass
+    stops where one small change of the outputs follows a jump of the temperature change, with a peak oil rise of
+    64 K; the same point solved to a 100x tighter tolerance has 43 K. With rejected steps the pass converges to the
+    tight answer (within the iteration's tolerance). A robust pass whose temperature change never jumps (the point of
+    the first test) is the same to the last bit with and without the safeguard."""
+    c = Contact(R=0.0027452905853306434, u_e=5.341779615767568, srr=-0.1353759432468229, w=272890.00924408884)
+    reject, tol = thermal_loop._REJECT, thermal_loop._TOL
+    assert reject > 0.0
+    r = solve(c)
+    monkeypatch.setattr(thermal_loop, "_REJECT", 0.0)  # the safeguard off
+    old = solve(c)
+    monkeypatch.setattr(thermal_loop, "_TOL", tuple(t / 100.0 for t in thermal_loop._TOL))
+    tight = solve(c)
+    assert old.dT_oil_max - tight.dT_oil_max > 15.0  # the false convergence the safeguard removes
+    assert np.all(_errors(r, tight) < 2e-4), _errors(r, tight)
+    monkeypatch.setattr(thermal_loop, "_TOL", tol)
+    quiet = Contact(R=0.002935082957882722, u_e=0.5476172423229528, srr=-0.42867622273959727, w=427181.1708923119)
+    a = solve(quiet)
+    monkeypatch.setattr(thermal_loop, "_REJECT", reject)
+    b = solve(quiet)
+    assert all(getattr(a, name) == getattr(b, name) for name in OUTPUTS)
