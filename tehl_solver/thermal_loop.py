@@ -56,7 +56,7 @@ _ROBUST_PH = 1.8e9
 #: and takes a plain damped step from there, the mixing history left as it was; never twice in a row. A safeguard of
 #: the Anderson step in the sense of Zhang, O'Donoghue & Boyd (2020, SIAM J. Optim. 30: 3170-3197): an extrapolation
 #: that makes the residual jump does not enter the history that the next steps are fitted to (a fresh history
-#: instead was tried: one envelope corner then needed 226 instead of 77 iterations)
+#: instead was tried: one envelope corner then needed 226 instead of 81 iterations)
 _REJECT = 2.0
 _REJECT_K = 50.0
 #: a default-settings iteration from the 20th on whose outputs still change by more than 30 times the tolerance is
