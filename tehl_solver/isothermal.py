@@ -20,6 +20,7 @@ dense elastic coupling dH/dP = K and the rigid approach dH/dH0 = 1 (Houpert & Ha
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numba as nb
@@ -49,15 +50,21 @@ def film(H0: float, X: np.ndarray, K: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def _fill_jacobian(J, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2):  # pragma: no cover - numba
-    """Row-scaled Reynolds rows of the Newton matrix in one pass over K (instead of a dozen numpy passes).
+def _fill_jacobian(Jt, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2, width_in, Pin,
+                   Rres):  # pragma: no cover - numba
+    """The row-scaled Newton matrix J in one pass over K (instead of a dozen numpy passes), written transposed:
+    ``Jt`` (C order) is J^T, so that ``Jt.T`` is J in the Fortran order that LAPACK's dgetrf factorises in place.
 
     Row r (node r + 1): d R / d P_c = alpha_r K[r+1] + beta_r K[r+2] + gamma_r K[r] + delta2_{r-1} K[r-1]
     (the elastic coupling, c = node c + 1) plus the local band (diag, upper, lower, lower2 = second lower) and
-    d R / d H0 in column m; every row is scaled by s_r = 1/|J_rr|, which is returned.
+    d R / d H0 in column m; every row is scaled by s_r = 1/|J_rr|. A node with P_r <= -s_r R_r is cavitated
+    (the active set of :func:`newton_reynolds`): its row becomes P_r = 0. The last row is the load balance
+    (``width_in``). Returns ``(s, cav)``.
     """
     m = alpha.size
     s = np.empty(m)
+    cav = np.empty(m, dtype=np.bool_)
+    row = np.empty(m)
     for r in range(m):
         a, b, g = alpha[r], beta[r], gamma[r]
         d = delta2[r - 1] if r >= 1 else 0.0
@@ -65,41 +72,57 @@ def _fill_jacobian(J, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2)
             v = a * K[r + 1, c + 1] + b * K[r + 2, c + 1] + g * K[r, c + 1]
             if r >= 1:
                 v += d * K[r - 1, c + 1]
-            J[r, c] = v
-        J[r, r] += diag[r]
+            row[c] = v
+        row[r] += diag[r]
         if r < m - 1:
-            J[r, r + 1] += upper[r]
+            row[r + 1] += upper[r]
         if r >= 1:
-            J[r, r - 1] += lower[r]
+            row[r - 1] += lower[r]
         if r >= 2:
-            J[r, r - 2] += lower2[r]
+            row[r - 2] += lower2[r]
         col = a + b + g
         if r >= 1:
             col += d
-        sr = 1.0 / max(abs(J[r, r]), 1e-300)
+        sr = 1.0 / max(abs(row[r]), 1e-300)
         s[r] = sr
-        for c in range(m):
-            J[r, c] *= sr
-        J[r, m] = col * sr
-    return s
+        cv = Pin[r] <= -(sr * Rres[r])
+        cav[r] = cv
+        if cv:
+            for c in range(m + 1):
+                Jt[c, r] = 0.0
+            Jt[r, r] = 1.0
+        else:
+            for c in range(m):
+                Jt[c, r] = row[c] * sr
+            Jt[m, r] = col * sr
+    for c in range(m):
+        Jt[c, m] = width_in[c]
+    Jt[m, m] = 0.0
+    return s, cav
 
 
-def _release_outlet(X: np.ndarray, P: np.ndarray, reach: float = 3.0) -> None:
-    """Move the outlet (cavitation) front downstream in one go where the pressure still falls steeply.
+@nb.njit(cache=True, nogil=True)
+def _release_outlet(X, P, reach=3.0):  # pragma: no cover - numba
+    """Move the outlet (cavitation) front downstream in one go where the pressure still falls steeply (in place).
 
     An active-set Newton releases a cavitated node only when its neighbour upstream is pressurised, so a front
     that starts too far upstream creeps back one node per iteration. Near the Reynolds exit (P = dP/dX = 0,
     seed Eq. 6) the pressure falls like (X_f - X)^2, so sqrt(P) extrapolated linearly from the last two
     pressurised nodes estimates the front X_f; nodes up to ``reach`` times that distance get positive trial
     pressures and join the Reynolds rows (an overshoot is cut back by the next Newton step). At a converged
-    front the extrapolation ends at the front and nothing changes.
+    front the extrapolation ends at the front and nothing changes. (Compiled into :func:`_newton_update`.)
     """
-    k = int(np.argmax(P))
-    zero = np.flatnonzero(P[k:] <= 0.0)
-    if zero.size == 0:
-        return
-    c = k + int(zero[0])
-    if c - 2 < k or c >= P.size - 1:
+    n = P.size
+    k = 0
+    for i in range(1, n):  # the first maximum, as numpy.argmax
+        if P[i] > P[k]:
+            k = i
+    c = -1
+    for i in range(k, n):
+        if P[i] <= 0.0:
+            c = i
+            break
+    if c < 0 or c - 2 < k or c >= n - 1:
         return
     q1, q2 = math.sqrt(P[c - 1]), math.sqrt(P[c - 2])
     if not (q2 > q1 > 0.0):
@@ -110,9 +133,102 @@ def _release_outlet(X: np.ndarray, P: np.ndarray, reach: float = 3.0) -> None:
         return
     x_f = X[c - 1] + reach * dist
     j = c
-    while j < P.size - 1 and X[j] < x_f:
-        P[j] = (q1 * (x_f - X[j]) / (x_f - X[c - 1])) ** 2
+    while j < n - 1 and X[j] < x_f:
+        v = q1 * (x_f - X[j]) / (x_f - X[c - 1])
+        P[j] = v * v
         j += 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _newton_rhs(P, s, Rres, cav, width_in):  # pragma: no cover - numba
+    """Right-hand side of a Newton step of :func:`newton_reynolds` (the complementarity rows -P_i on the cavitated
+    nodes and -s_i R_i on the others, then the load balance), its residual max(max |row| / max P, |load error|)
+    and max(max P, 1e-12), in one pass (NaN propagates as in the numpy expressions it replaces)."""
+    m = Rres.size
+    load_err = np.dot(width_in, P[1 : m + 1]) - 0.5 * math.pi
+    rhs = np.empty(m + 1)
+    big = 0.0
+    pm = P[1]
+    nan = False
+    for r in range(m):
+        p = P[r + 1]
+        sR = s[r] * Rres[r]
+        if cav[r]:
+            rhs[r] = -p
+            v = abs(p)
+        else:
+            rhs[r] = -sR
+            v = abs(sR)
+        if v != v:
+            nan = True
+        elif v > big:
+            big = v
+        if p != p or pm != pm:
+            pm = math.nan
+        elif p > pm:
+            pm = p
+    rhs[m] = -load_err
+    pmax = 1e-12 if 1e-12 > pm else pm
+    res = (math.nan if nan else big) / pmax
+    le = abs(load_err)
+    return rhs, (le if le > res else res), pmax
+
+
+@nb.njit(cache=True, nogil=True)
+def _newton_update(X, K, P, H0, H, delta, max_step, i0, pmax):  # pragma: no cover - numba
+    """The damped Newton update of :func:`newton_reynolds` from its step ``delta`` (pressures at the interior nodes,
+    then the approach): the step cut to ``max_step`` in P and halved (at most 30 times) until the film stays above
+    a twentieth of the old minimum, the pressures cut at zero, the outlet released (:func:`_release_outlet`).
+    Returns ``(P, H0, H, step, lam, status)``, step = the relative size of the step taken; status 0, or 1 where
+    ``delta`` is not finite (nothing updated), 2 where the new state is not."""
+    n = P.size
+    m = n - 2
+    for r in range(m + 1):
+        if not math.isfinite(delta[r]):
+            return P, H0, H, math.inf, 0.0, 1
+    dH0 = delta[m]
+    big = 0.0
+    for r in range(m):
+        v = abs(delta[r])
+        if v > big:
+            big = v
+    lam = 1.0
+    if big > 0:
+        q = max_step / big
+        lam = q if q < 1.0 else 1.0
+    hc = abs(H[i0])
+    hc_scale = 1e-12 if 1e-12 > hc else hc
+    h_floor = 0.05 * _nan_min(H)
+    X2 = 0.5 * X * X
+    for _ in range(30):
+        P_new = P.copy()
+        for r in range(m):
+            v = P[r + 1] + lam * delta[r]
+            P_new[r + 1] = v if v >= 0.0 else 0.0
+        H0_new = H0 + lam * dH0
+        H_new = H0_new + X2 + np.dot(K, P_new)
+        if _nan_min(H_new) > h_floor:
+            break
+        lam *= 0.5
+    a, b = lam * big / pmax, abs(lam * dH0) / hc_scale
+    step = b if b > a else a
+    _release_outlet(X, P_new)
+    ok = math.isfinite(H0_new)
+    for i in range(n):
+        ok = ok and math.isfinite(P_new[i])
+    return P_new, H0_new, H_new, step, lam, 0 if ok else 2
+
+
+@nb.njit(cache=True, nogil=True)
+def _nan_min(a):  # pragma: no cover - numba
+    """numpy.min of a 1-d array (NaN if any entry is NaN)."""
+    out = a[0]
+    for v in a:
+        if v != v:
+            return v
+        if v < out:
+            out = v
+    return out
 
 
 def newton_reynolds(
@@ -154,7 +270,6 @@ def newton_reynolds(
     """
     X, K = grid.X, grid.K
     n = X.size
-    m = n - 2
     width_in = grid.width[1:-1]
     P = np.array(P, dtype=float)
     P[0] = P[-1] = 0.0
@@ -167,30 +282,18 @@ def newton_reynolds(
     for it in range(1, max_iter + 1):
         (A, dA, B, dB), g, G, Rres = _reynolds_residual(grid, coeffs, P, H)
         # active set: min(P_i, -s_i R_i) = 0 with s_i = 1/|J_ii|
-        Pin = P[inner]
-        load_err = float(width_in @ Pin) - 0.5 * math.pi
         if lu is None or not chord:
             try:
-                lu, s, cav = _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres)
+                lu, s, cav = _newton_matrix(grid, K, A, dA, B, dB, H, g, G, P[inner], Rres)
             except (ValueError, np.linalg.LinAlgError):
                 break
-        sR = s * Rres
-        rhs = np.append(np.where(cav, -Pin, -sR), -load_err)  # complementarity rows, then the load balance
-        pmax = max(float(Pin.max()), 1e-12)
-        residual = max(float(np.max(np.abs(np.where(cav, Pin, sR)))) / pmax, abs(load_err))
-        delta = _lu_solve(lu, rhs)
-        if not np.all(np.isfinite(delta)):
+        rhs, residual, pmax = _newton_rhs(P, s, Rres, cav, width_in)  # complementarity rows, load balance
+        P_new, H0_new, H_new, step, lam, status = _newton_update(X, K, P, H0, H, _lu_solve(lu, rhs), max_step,
+                                                                 i0, pmax)
+        if status == 1:
             break
-        dP = delta[:m]
-        dH0 = float(delta[m])
-        big = float(np.max(np.abs(dP)))
-        lam = min(1.0, max_step / big) if big > 0 else 1.0
-        hc_scale = max(abs(float(H[i0])), 1e-12)
-        lam, P_new, H0_new, H_new = _positive_film_step(X, K, P, H0, H, inner, Pin, dP, dH0, lam)
-        step = max(lam * big / pmax, abs(lam * dH0) / hc_scale)
-        _release_outlet(X, P_new)
         P, H0, H = P_new, H0_new, H_new
-        if not (np.all(np.isfinite(P)) and math.isfinite(H0)):
+        if status == 2:
             break
         if step < tol and lam == 1.0:
             return NewtonOutcome(P, H0, H, it, max(residual, step), True, (lu, s, cav))
@@ -238,7 +341,9 @@ def _residual_terms(H, A, B, P, sp, w0, w1, w2):  # pragma: no cover - numba
 def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):
     """LU factors of the row-scaled Newton matrix of :func:`newton_reynolds`, the row scales s_i = 1/|J_ii| and the
     active (cavitated) set min(P_i, -s_i R_i) = 0, whose rows become P_i = 0; the last row is the load balance.
-    Raises ValueError or LinAlgError when the matrix cannot be factorised."""
+    The matrix is filled in Fortran order and factorised in place by LAPACK's dgetrf (what
+    ``scipy.linalg.lu_factor`` calls, without its copy into Fortran order). Raises ValueError or LinAlgError when
+    the matrix cannot be factorised."""
     w0, w1, w2 = grid.w0, grid.w1, grid.w2
     m = Pin.size
     H3 = H**3
@@ -252,33 +357,17 @@ def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):
     beta = 0.5 * e[2:] * G[1:]
     gamma = -0.5 * e[:-2] * G[:-1] - w1 * B[:-2]
     delta2 = -w2[1:] * B[:-3]  # rows of nodes 2..n-2
-    J = np.empty((m + 1, m + 1))
     lower2 = np.zeros(m)
     lower2[2:] = -w2[2:] * dC[1:-3]
-    s = _fill_jacobian(J, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2)
-    cav = Pin <= -(s * Rres)
-    if cav.any():
-        ci = np.flatnonzero(cav)
-        J[ci, :] = 0.0
-        J[ci, ci] = 1.0
-    J[m, :m] = grid.width[1:-1]
-    J[m, m] = 0.0
-    lu = sla.lu_factor(J, overwrite_a=True, check_finite=False)
-    return lu, s, cav
-
-
-def _positive_film_step(X, K, P, H0, H, inner, Pin, dP, dH0, lam):
-    """Shorten the Newton step ``lam`` until the film stays above a twentieth of the old minimum (at most 30
-    halvings); returns the step and the new pressure (cut at zero), approach and film."""
-    for _ in range(30):
-        P_new = P.copy()
-        P_new[inner] = np.maximum(Pin + lam * dP, 0.0)
-        H0_new = H0 + lam * dH0
-        H_new = film(H0_new, X, K, P_new)
-        if H_new.min() > 0.05 * H.min():
-            break
-        lam *= 0.5
-    return lam, P_new, H0_new, H_new
+    Jt = np.empty((m + 1, m + 1))
+    s, cav = _fill_jacobian(Jt, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2, grid.width[1:-1], Pin,
+                            Rres)
+    lu, piv, info = lapack.dgetrf(Jt.T, overwrite_a=True)
+    if info < 0:  # pragma: no cover - dgetrf reports only illegal arguments
+        raise ValueError(f"illegal value in {-info}th argument of internal getrf")
+    if info > 0:  # as scipy.linalg.lu_factor: a singular matrix is reported, and its solves give inf / nan
+        warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.", sla.LinAlgWarning, stacklevel=2)
+    return (lu, piv), s, cav
 
 
 def isothermal_coeffs(ph: float, lam: float, T0: float, lub):
