@@ -16,6 +16,13 @@ from .errors import ConvergenceError
 _RTOL = 1e-8
 
 
+@nb.njit(inline="always")
+def _u(i):  # pragma: no cover - numba
+    """An index known to be >= 0 as an unsigned integer: numba then indexes without the wrap-around of negative
+    indices (a select per access that keeps LLVM from vectorising the band loops)."""
+    return np.uint64(i)
+
+
 def equilibrate_rows(ab: np.ndarray, kl: int, ku: int) -> np.ndarray:
     """Scale every row of the band matrix ``ab`` (LAPACK storage, ``ab[kl + ku + r - c, c] = A[r, c]``) by
     1/|A[r, r]| in place; returns the row factors (multiply the right-hand side by them)."""
@@ -88,7 +95,8 @@ def band_lu(ab, kl, ku):  # pragma: no cover - numba
 def band_lu_t(ab_t, kl, ku):  # pragma: no cover - numba
     """:func:`band_lu` on the transposed storage ``ab_t = ab.T`` (C-contiguous, row c: column c of the band): the
     same operations in the same order (the same factors and pivots to the last bit), each column of the band read
-    from contiguous memory. The factors are left in ``ab_t`` for :func:`band_solve_t`."""
+    from contiguous memory. The factors are left in ``ab_t`` for :func:`band_solve_t`. The indices are unsigned
+    (``_u``): numba then drops the wrap-around of negative indices, and the inner loops vectorise."""
     n = ab_t.shape[0]
     kv = ku + kl
     piv = np.zeros(n, dtype=np.int64)
@@ -98,34 +106,39 @@ def band_lu_t(ab_t, kl, ku):  # pragma: no cover - numba
     ju = 0
     info = 0
     for j in range(n):
+        rowj = ab_t[_u(j)]
         if j + kv < n:
+            rowf = ab_t[_u(j + kv)]
             for i in range(kl):
-                ab_t[j + kv, i] = 0.0
+                rowf[_u(i)] = 0.0
         km = min(kl, n - j - 1)
         jp = 0
-        best = abs(ab_t[j, kv])
+        best = abs(rowj[_u(kv)])
         for i in range(1, km + 1):
-            v = abs(ab_t[j, kv + i])
+            v = abs(rowj[_u(kv + i)])
             if v > best:
                 best = v
                 jp = i
         piv[j] = jp + j
-        if ab_t[j, kv + jp] != 0.0:
+        if rowj[_u(kv + jp)] != 0.0:
             ju = max(ju, min(j + ku + jp, n - 1))
             if jp != 0:
                 for c in range(j, ju + 1):
-                    a = ab_t[c, kv + jp + j - c]
-                    ab_t[c, kv + jp + j - c] = ab_t[c, kv + j - c]
-                    ab_t[c, kv + j - c] = a
+                    rowc = ab_t[_u(c)]
+                    a = rowc[_u(kv + jp + j - c)]
+                    rowc[_u(kv + jp + j - c)] = rowc[_u(kv + j - c)]
+                    rowc[_u(kv + j - c)] = a
             if km > 0:
-                inv = 1.0 / ab_t[j, kv]
+                inv = 1.0 / rowj[_u(kv)]
                 for i in range(1, km + 1):
-                    ab_t[j, kv + i] *= inv
+                    rowj[_u(kv + i)] *= inv
                 for c in range(j + 1, ju + 1):
-                    f = ab_t[c, kv + j - c]
+                    rowc = ab_t[_u(c)]
+                    base = kv + j - c
+                    f = rowc[_u(base)]
                     if f != 0.0:
                         for i in range(1, km + 1):
-                            ab_t[c, kv + i + j - c] -= ab_t[j, kv + i] * f
+                            rowc[_u(base + i)] -= rowj[_u(kv + i)] * f
         elif info == 0:
             info = j + 1
     return piv, info
@@ -161,7 +174,8 @@ def band_solve(lu, kl, ku, piv, b):  # pragma: no cover - numba
 @nb.njit(cache=True, nogil=True)
 def band_solve_t(lu_t, kl, ku, piv, b):  # pragma: no cover - numba
     """:func:`band_solve` with the factors transposed (``lu_t = lu.T``, C-contiguous): the same operations in the
-    same order (the same solution to the last bit), each column of the factors read from contiguous memory."""
+    same order (the same solution to the last bit), each column of the factors read from contiguous memory, with
+    unsigned indices (:func:`band_lu_t`)."""
     n = b.size
     kd = kl + ku
     x = b.copy()
@@ -169,19 +183,22 @@ def band_solve_t(lu_t, kl, ku, piv, b):  # pragma: no cover - numba
         lm = min(kl, n - j - 1)
         p = piv[j]
         if p != j:
-            t = x[p]
-            x[p] = x[j]
-            x[j] = t
-        xj = x[j]
+            t = x[_u(p)]
+            x[_u(p)] = x[_u(j)]
+            x[_u(j)] = t
+        xj = x[_u(j)]
         if xj != 0.0:
+            row = lu_t[_u(j)]
             for i in range(1, lm + 1):
-                x[j + i] -= lu_t[j, kd + i] * xj
+                x[_u(j + i)] -= row[_u(kd + i)] * xj
     for j in range(n - 1, -1, -1):
-        xj = x[j] / lu_t[j, kd]
-        x[j] = xj
+        row = lu_t[_u(j)]
+        xj = x[_u(j)] / row[_u(kd)]
+        x[_u(j)] = xj
         if xj != 0.0:
+            off = kd - j
             for i in range(max(0, j - kd), j):
-                x[i] -= lu_t[j, kd + i - j] * xj
+                x[_u(i)] -= row[_u(off + i)] * xj
     return x
 
 
