@@ -238,16 +238,49 @@ def wall_upstream(z, nz, lin, Moff, jae1, jae2):  # pragma: no cover - numba
             if i < n - 1:
                 qi += lin[w, 4, i] * z[(i + 1) * nz + kw]
             q[w, i] = qi
-    # both walls in one pass over the rows of M_up (the same sums in the same order, half the memory traffic)
-    for i in range(n):
+    # both walls in one pass over the rows of M_up (the same sums in the same order, half the memory traffic), four
+    # rows at a time: eight independent sums in flight instead of two (each still summed in the order j = 0, 1, ...)
+    q0, q1 = q[0], q[1]
+    i = 0
+    while i + 4 <= n:
+        r0, r1, r2, r3 = Moff[_u(i)], Moff[_u(i + 1)], Moff[_u(i + 2)], Moff[_u(i + 3)]
+        a0 = a1 = a2 = a3 = b0 = b1 = b2 = b3 = 0.0
+        for j in range(i):
+            uj = _u(j)
+            x, y = q0[uj], q1[uj]
+            m0, m1, m2, m3 = r0[uj], r1[uj], r2[uj], r3[uj]
+            a0 += m0 * x
+            b0 += m0 * y
+            a1 += m1 * x
+            b1 += m1 * y
+            a2 += m2 * x
+            b2 += m2 * y
+            a3 += m3 * x
+            b3 += m3 * y
+        for j in range(i, i + 3):  # the rest of rows i + 1 .. i + 3 (j < row), in order
+            uj = _u(j)
+            x, y = q0[uj], q1[uj]
+            if j < i + 1:
+                a1 += r1[uj] * x
+                b1 += r1[uj] * y
+            if j < i + 2:
+                a2 += r2[uj] * x
+                b2 += r2[uj] * y
+            a3 += r3[uj] * x
+            b3 += r3[uj] * y
+        out[i], out[i + 1], out[i + 2], out[i + 3] = jae1 * a0, jae1 * a1, jae1 * a2, jae1 * a3
+        out[n + i], out[n + i + 1], out[n + i + 2], out[n + i + 3] = jae2 * b0, jae2 * b1, jae2 * b2, jae2 * b3
+        i += 4
+    for r in range(i, n):
+        row = Moff[_u(r)]
         acc1 = 0.0
         acc2 = 0.0
-        for j in range(i):
-            m = Moff[i, j]
-            acc1 += m * q[0, j]
-            acc2 += m * q[1, j]
-        out[i] = jae1 * acc1
-        out[n + i] = jae2 * acc2
+        for j in range(r):
+            m = row[_u(j)]
+            acc1 += m * q0[_u(j)]
+            acc2 += m * q1[_u(j)]
+        out[r] = jae1 * acc1
+        out[n + r] = jae2 * acc2
     return out
 
 
