@@ -50,36 +50,45 @@ def film(H0: float, X: np.ndarray, K: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def _fill_jacobian(Jt, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2, width_in, Pin,
-                   Rres):  # pragma: no cover - numba
+def _fill_jacobian(Jt, K, H, A, dA, B, dB, gf, G, w0, w1, w2, width_in, Pin, Rres):  # pragma: no cover - numba
     """The row-scaled Newton matrix J in one pass over K (instead of a dozen numpy passes), written transposed:
     ``Jt`` (C order) is J^T, so that ``Jt.T`` is J in the Fortran order that LAPACK's dgetrf factorises in place.
 
-    Row r (node r + 1): d R / d P_c = alpha_r K[r+1] + beta_r K[r+2] + gamma_r K[r] + delta2_{r-1} K[r-1]
-    (the elastic coupling, c = node c + 1) plus the local band (diag, upper, lower, lower2 = second lower) and
-    d R / d H0 in column m; every row is scaled by s_r = 1/|J_rr|. A node with P_r <= -s_r R_r is cavitated
-    (the active set of :func:`newton_reynolds`): its row becomes P_r = 0. The last row is the load balance
-    (``width_in``). Returns ``(s, cav)``.
+    With eps = H^3 A, C = H B, their derivatives in the local P (deps = H^3 dA, dC = H dB) and e = 3 H^2 A, row r
+    (node r + 1) is d R / d P_c = alpha_r K[r+1] + beta_r K[r+2] + gamma_r K[r] + delta2_r K[r-1] (the elastic
+    coupling, c = node c + 1) plus the local band (diag, upper, lower, lower2 = second lower) and d R / d H0 in
+    column m; every row is scaled by s_r = 1/|J_rr|. A node with P_r <= -s_r R_r is cavitated (the active set of
+    :func:`newton_reynolds`): its row becomes P_r = 0. The last row is the load balance (``width_in``). Returns
+    ``(s, cav)``.
     """
-    m = alpha.size
+    m = Pin.size
     s = np.empty(m)
     cav = np.empty(m, dtype=np.bool_)
     row = np.empty(m)
     for r in range(m):
-        a, b, g = alpha[r], beta[r], gamma[r]
-        d = delta2[r - 1] if r >= 1 else 0.0
+        e0, e1 = 3.0 * H[r] * H[r] * A[r], 3.0 * H[r + 1] * H[r + 1] * A[r + 1]
+        e2 = 3.0 * H[r + 2] * H[r + 2] * A[r + 2]
+        de0, de1, de2 = H[r] ** 3.0 * dA[r], H[r + 1] ** 3.0 * dA[r + 1], H[r + 2] ** 3.0 * dA[r + 2]
+        upper = gf[r + 1] + 0.5 * de2 * G[r + 1]
+        lower = gf[r] - 0.5 * de0 * G[r] - w1[r] * (H[r] * dB[r])
+        diag = -(gf[r + 1] + gf[r]) + 0.5 * de1 * (G[r + 1] - G[r]) - w0[r] * (H[r + 1] * dB[r + 1])
+        a = 0.5 * e1 * (G[r + 1] - G[r]) - w0[r] * B[r + 1]
+        b = 0.5 * e2 * G[r + 1]
+        g = -0.5 * e0 * G[r] - w1[r] * B[r]
+        d = -w2[r] * B[r - 1] if r >= 1 else 0.0
+        lower2 = -w2[r] * (H[r - 1] * dB[r - 1]) if r >= 2 else 0.0
         for c in range(m):
             v = a * K[r + 1, c + 1] + b * K[r + 2, c + 1] + g * K[r, c + 1]
             if r >= 1:
                 v += d * K[r - 1, c + 1]
             row[c] = v
-        row[r] += diag[r]
+        row[r] += diag
         if r < m - 1:
-            row[r + 1] += upper[r]
+            row[r + 1] += upper
         if r >= 1:
-            row[r - 1] += lower[r]
+            row[r - 1] += lower
         if r >= 2:
-            row[r - 2] += lower2[r]
+            row[r - 2] += lower2
         col = a + b + g
         if r >= 1:
             col += d
@@ -344,24 +353,9 @@ def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):
     The matrix is filled in Fortran order and factorised in place by LAPACK's dgetrf (what
     ``scipy.linalg.lu_factor`` calls, without its copy into Fortran order). Raises ValueError or LinAlgError when
     the matrix cannot be factorised."""
-    w0, w1, w2 = grid.w0, grid.w1, grid.w2
     m = Pin.size
-    H3 = H**3
-    deps = H3 * dA
-    dC = H * dB
-    e = 3.0 * H * H * A
-    upper = g[1:] + 0.5 * deps[2:] * G[1:]
-    lower = g[:-1] - 0.5 * deps[:-2] * G[:-1] - w1 * dC[:-2]
-    diag = -(g[1:] + g[:-1]) + 0.5 * deps[1:-1] * (G[1:] - G[:-1]) - w0 * dC[1:-1]
-    alpha = 0.5 * e[1:-1] * (G[1:] - G[:-1]) - w0 * B[1:-1]
-    beta = 0.5 * e[2:] * G[1:]
-    gamma = -0.5 * e[:-2] * G[:-1] - w1 * B[:-2]
-    delta2 = -w2[1:] * B[:-3]  # rows of nodes 2..n-2
-    lower2 = np.zeros(m)
-    lower2[2:] = -w2[2:] * dC[1:-3]
     Jt = np.empty((m + 1, m + 1))
-    s, cav = _fill_jacobian(Jt, K, alpha, beta, gamma, delta2, diag, upper, lower, lower2, grid.width[1:-1], Pin,
-                            Rres)
+    s, cav = _fill_jacobian(Jt, K, H, A, dA, B, dB, g, G, grid.w0, grid.w1, grid.w2, grid.width[1:-1], Pin, Rres)
     lu, piv, info = lapack.dgetrf(Jt.T, overwrite_a=True)
     if info < 0:  # pragma: no cover - dgetrf reports only illegal arguments
         raise ValueError(f"illegal value in {-info}th argument of internal getrf")
