@@ -56,16 +56,20 @@ def face_fluxes(h: np.ndarray, rho: np.ndarray, u: np.ndarray, wz: np.ndarray, w
 
 
 @nb.njit(cache=True, nogil=True)
-def fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdiag, cp, k_oil, c_th, rho0,
-                        jae1, jae2, T0, dZ):  # pragma: no cover - numba
-    """Finite-volume energy rows in LAPACK band storage ``ab[kl + ku + r - c, c] = A[r, c]`` (kl = ku = nz),
-    the rows divided by h (per unit volume, like the advective rows); wall rows: the local part of the moving
-    heat source (the upstream part is set by the caller)."""
+def fill_energy_band_fv(ab_t, rhs, scale, lin, src, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdiag, cp, k_oil,
+                        c_th, rho0, jae1, jae2, T0, dZ):  # pragma: no cover - numba
+    """Finite-volume energy rows, the rows divided by h (per unit volume, like the advective rows), equilibrated
+    (each row divided by its |diagonal|, the factor kept in ``scale``) and written in transposed LAPACK band storage
+    ``ab_t[c, kl + ku + r - c] = A[r, c] / |A[r, r]|`` (kl = ku = nz; :func:`tehl_solver.energy_linalg.band_lu_t`);
+    ``rhs`` unscaled. Wall rows: the local part of the moving heat source (the upstream part is set by the caller);
+    the linear part of the two wall heat fluxes goes into ``lin`` (shape (2, 6, n), as
+    :meth:`FVWalls.linear_part`) and their constant part into ``src`` (shape (2, n)): the same coefficients as
+    :class:`FVWalls`."""
     n, nz = rho.shape
     off = 2 * nz
     for i in range(n):
         hi = h[i]
-        cond = k_oil / (hi * dZ) ** 2
+        cond = k_oil / (hi * dZ)**2
         wx = cp / (width[i] * hi)
         for k in range(1, nz - 1):
             r = i * nz + k
@@ -73,21 +77,23 @@ def fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdi
             wn, ws = Wf[i, k] * cp / (hi * dZ), Wf[i, k - 1] * cp / (hi * dZ)
             comp = c_th * rho0 / rho[i, k] * u[i, k] * dpdx[i]
             diag = wx * (max(me, 0.0) - min(mw, 0.0)) + max(wn, 0.0) - min(ws, 0.0) + 2.0 * cond - comp
-            ab[off, r] = diag
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
             b = abs(tau[i, k] * gamma[i, k])
             east = wx * min(me, 0.0)
             west = -wx * max(mw, 0.0)
             if i < n - 1:
-                ab[off - nz, r + nz] = east
+                ab_t[r + nz, off - nz] = east * sc
             else:
                 b -= east * T0  # oil entering through the outlet boundary (reverse flow there) at T0
             if i > 0:
-                ab[off + nz, r - nz] = west
+                ab_t[r - nz, off + nz] = west * sc
             else:
                 b -= west * T0  # oil entering through the inlet boundary at T0
             rhs[r] = b
-            ab[off - 1, r + 1] = min(wn, 0.0) - cond  # (i, k + 1)
-            ab[off + 1, r - 1] = -max(ws, 0.0) - cond  # (i, k - 1)
+            ab_t[r + 1, off - 1] = (min(wn, 0.0) - cond) * sc  # (i, k + 1)
+            ab_t[r - 1, off + 1] = (-max(ws, 0.0) - cond) * sc  # (i, k - 1)
         # walls (seed Eq. 13): T_w - jae M_ii q_i = T0 + (upstream part), with q_i the heat flux into the solid
         # from the energy balance of the wall's half cell (FVWalls.fluxes); its local part sits in the band
         half = 0.5 * dZ
@@ -102,23 +108,34 @@ def fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdi
             dq_w = -k_oil / (hi * dZ) + half * hi * comp - half * cp / width[i] * (max(me, 0.0) - min(mw, 0.0))
             dq_w -= cp * max(wf, 0.0)
             dq_n = k_oil / (hi * dZ) - cp * min(wf, 0.0)
-            ab[off, r] = 1.0 - g * dq_w
+            diag = 1.0 - g * dq_w
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
             if wall == 0:
-                ab[off - 1, r + 1] = -g * dq_n
+                ab_t[r + 1, off - 1] = -g * dq_n * sc
             else:
-                ab[off + 1, r - 1] = -g * dq_n
-            src = half * hi * abs(tau[i, kw] * gamma[i, kw])
+                ab_t[r - 1, off + 1] = -g * dq_n * sc
+            q0 = half * hi * abs(tau[i, kw] * gamma[i, kw])
             west = half * cp / width[i] * max(mw, 0.0)  # dq/dT(i-1)
             east = -half * cp / width[i] * min(me, 0.0)  # dq/dT(i+1)
+            lin[wall, 0, i] = dq_w
+            lin[wall, 1, i] = dq_n
             if i > 0:
-                ab[off + nz, r - nz] = -g * west
+                ab_t[r - nz, off + nz] = -g * west * sc
+                lin[wall, 3, i] = west
             else:
-                src += west * T0
+                q0 += west * T0
             if i < n - 1:
-                ab[off - nz, r + nz] = -g * east
+                ab_t[r + nz, off - nz] = -g * east * sc
+                lin[wall, 4, i] = east
             else:
-                src += east * T0
-            rhs[r] = g * src
+                q0 += east * T0
+            src[wall, i] = q0
+            rhs[r] = g * q0
+    for wall in range(2):
+        lin[wall, 5, 0] = 0 if wall == 0 else nz - 1
+        lin[wall, 5, 1] = lin[wall, 5, 2] = 1 if wall == 0 else nz - 2
 
 
 class FVWalls:

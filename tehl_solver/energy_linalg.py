@@ -285,7 +285,7 @@ def wall_upstream(z, nz, lin, Moff, jae1, jae2):  # pragma: no cover - numba
 
 
 def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, *, krylov=True, sweeps=6,
-                          rtol=_RTOL, linear=None):
+                          rtol=_RTOL, linear=None, scale=None, constant=None):
     """Temperatures of shape (n, nz) [K] from the band rows ``ab``, ``rhs`` (wall rows: their local part) and the
     walls' upstream heat-source parts y_w = jae_w (M_up q_w(T)) added to the wall rows with T0.
 
@@ -300,11 +300,18 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     outer thermal loop far from its solution may take a looser one than the default (inexact inner solve).
     ``linear``: the linear part of ``wall_flux`` as coefficient arrays (:func:`wall_operator`'s ``lin``), with which
     the GMRES products run compiled (the same operator; without it they call ``wall_flux``).
+    ``scale``: ``ab`` is already equilibrated, by these row factors, and in transposed storage (``ab.T`` of the
+    above, as :func:`tehl_solver.energy_fv.fill_energy_band_fv` writes it; it is factorised in place).
+    ``constant``: with ``linear``, the constant part of the two wall fluxes (shape (2, n)), q_w(0); ``wall_flux``
+    is then needed only by the swept walls.
     """
     N = rhs.size
     nz = N // n
-    scale = equilibrate_rows(ab, kl, ku)
-    lu_t = np.ascontiguousarray(ab.T)  # row j: column j of the band (contiguous for the factorisation and solves)
+    if scale is None:
+        scale = equilibrate_rows(ab, kl, ku)
+        lu_t = np.ascontiguousarray(ab.T)  # row j: column j of the band (contiguous for the factorisation and solves)
+    else:
+        lu_t = ab
     piv, info = band_lu_t(lu_t, kl, ku)
     if info != 0:
         raise ConvergenceError(f"the energy equation's linear system is singular (LAPACK dgbtrf info {info})",
@@ -319,17 +326,20 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
         b[nz - 1 :: nz] += y[n:]
         return band_solve_t(lu_t, kl, ku, piv, b * scale).reshape(n, nz)
 
-    def upstream(T):
-        q1, q2 = wall_flux(T)
+    def flux_upstream(q1, q2):
         up = Moff @ np.column_stack((q1, q2))  # one product for both walls
         return np.concatenate((jae[0] * up[:, 0], jae[1] * up[:, 1]))
+
+    def upstream(T):
+        return flux_upstream(*wall_flux(T))
 
     if krylov:
         fused = None
         if linear is not None:
             Mc = np.ascontiguousarray(Moff)
             j1, j2 = float(jae[0]), float(jae[1])
-            y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
+            # the constant part of the fluxes (sources of the wall half cells)
+            y_0 = upstream(np.zeros((n, nz))) if constant is None else flux_upstream(constant[0], constant[1])
 
             def upstream(T):  # noqa: F811 - the same terms, compiled
                 return y_0 + wall_upstream(np.ascontiguousarray(T).ravel(), nz, linear, Mc, j1, j2)

@@ -420,36 +420,42 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
     N = n * nz
     dZ = float(Z[1] - Z[0])
     kl = ku = nz
-    ab = np.zeros((2 * kl + ku + 1, N))
     rhs = np.zeros(N)
     consts = (float(prm.cp), float(prm.k_oil), float(prm.c_th), float(prm.rho0), float(prm.jaeger1),
               float(prm.jaeger2), float(prm.T0), dZ)
     Mdiag = np.ascontiguousarray(np.diagonal(M))
+    Moff = np.tril(M, -1) if M_upstream is None else M_upstream
+    jae = (prm.jaeger1, prm.jaeger2)
     if rhoW is None:  # conservative finite volumes (rho W from the discrete continuity of every cell)
         _, wz = layer_weights(nz)
         width = cell_widths(x)
         Mf, Wf, _ = face_fluxes(h, rho, flow.u, wz, width)
-        fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, flow.u, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
-        comp = prm.c_th * prm.rho0 / rho * flow.u * dpdx[:, None]
-        fv = FVWalls(width, h, Mf, Wf, np.abs(flow.tau * flow.gamma), comp, prm.cp, prm.k_oil, dZ, prm.T0)
-        wall_flux = fv.fluxes
-        linear = fv.linear_part()
-    else:
-        _fill_energy_band(ab, rhs, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
-        coef = prm.k_oil / (2.0 * dZ * h)
+        # equilibrated rows in transposed band storage, the walls' flux coefficients beside them (one pass)
+        ab_t = np.zeros((N, 2 * kl + ku + 1))
+        scale, linear, src = np.empty(N), np.zeros((2, 6, n)), np.empty((2, n))
+        fill_energy_band_fv(ab_t, rhs, scale, linear, src, width, h, Mf, Wf, rho, flow.u, dpdx, flow.tau, flow.gamma,
+                            Mdiag, *consts)
+        wall_flux = None
+        if not walls_krylov:  # the swept walls evaluate the fluxes of whole temperature fields
+            comp = prm.c_th * prm.rho0 / rho * flow.u * dpdx[:, None]
+            wall_flux = FVWalls(width, h, Mf, Wf, np.abs(flow.tau * flow.gamma), comp, prm.cp, prm.k_oil, dZ,
+                                prm.T0).fluxes
+        return solve_band_with_walls(ab_t, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
+                                     sweeps=sweeps, rtol=rtol, linear=linear, scale=scale, constant=src)
+    ab = np.zeros((2 * kl + ku + 1, N))
+    _fill_energy_band(ab, rhs, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
+    coef = prm.k_oil / (2.0 * dZ * h)
 
-        def wall_flux(T):
-            return (coef * (-3.0 * T[:, 0] + 4.0 * T[:, 1] - T[:, 2]),
-                    coef * (-3.0 * T[:, -1] + 4.0 * T[:, -2] - T[:, -3]))
+    def wall_flux(T):
+        return (coef * (-3.0 * T[:, 0] + 4.0 * T[:, 1] - T[:, 2]),
+                coef * (-3.0 * T[:, -1] + 4.0 * T[:, -2] - T[:, -3]))
 
-        linear = np.zeros((2, 6, n))  # the same one-sided differences as coefficients
-        for wall, layers in enumerate(((0, 1, 2), (nz - 1, nz - 2, nz - 3))):
-            linear[wall, 0], linear[wall, 1], linear[wall, 2] = -3.0 * coef, 4.0 * coef, -coef
-            linear[wall, 5, :3] = layers
-
-    Moff = np.tril(M, -1) if M_upstream is None else M_upstream
-    return solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, (prm.jaeger1, prm.jaeger2), Moff, prm.T0, T_prev,
-                                 krylov=walls_krylov, sweeps=sweeps, rtol=rtol, linear=linear)
+    linear = np.zeros((2, 6, n))  # the same one-sided differences as coefficients
+    for wall, layers in enumerate(((0, 1, 2), (nz - 1, nz - 2, nz - 3))):
+        linear[wall, 0], linear[wall, 1], linear[wall, 2] = -3.0 * coef, 4.0 * coef, -coef
+        linear[wall, 5, :3] = layers
+    return solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
+                                 sweeps=sweeps, rtol=rtol, linear=linear)
 
 
 @lru_cache(maxsize=8)
