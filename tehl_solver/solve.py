@@ -41,6 +41,7 @@ from .properties import load_lubricant, load_solid, reduced_modulus
 from .rheology import RHEOLOGIES, roelands
 from .thermal import (
     flow_field,
+    gradient,
     layer_properties,
     layer_weights,
 )
@@ -172,7 +173,7 @@ def _friction(s: _Setup, x, p, h, T, rheology: str):
     lub, c = s.lub, s.contact
     nz = T.shape[1]
     Z, wz = layer_weights(nz)
-    dpdx = np.gradient(p, x)
+    dpdx = gradient(p, x)
     eta, _, _, _ = layer_properties(p, T, lub)
     flow = flow_field(dpdx, h, eta, c.u1, c.u2, lub.eyring_stress, rheology, Z, wz)
     tau_mean = 0.5 * (flow.tau[:, 0] + flow.tau[:, -1])

@@ -55,6 +55,34 @@ def layer_weights(nz: int) -> tuple[np.ndarray, np.ndarray]:
     return Z, wz
 
 
+@lru_cache(maxsize=8)
+def _gradient_weights(key: bytes):
+    """The weights of :func:`gradient` for the nodes whose float64 bytes are ``key`` (cached: a thermal solve takes
+    the gradients of many fields on the same nodes)."""
+    dx = np.diff(np.frombuffer(key))
+    dx1, dx2 = dx[0:-1], dx[1:]
+    weights = (-(dx2) / (dx1 * (dx1 + dx2)), (dx2 - dx1) / (dx1 * dx2), dx1 / (dx2 * (dx1 + dx2)))
+    for w in weights:
+        w.setflags(write=False)
+    return weights, float(dx[0]), float(dx[-1]), bool((dx == dx[0]).all())
+
+
+def gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``numpy.gradient(f, x, axis=0)`` on non-uniform nodes ``x`` (second-order differences inside, first-order at
+    the ends): the same arithmetic, element by element the same result, with the weights of ``x`` computed once
+    (numpy sets them up anew on every call, which costs several times the arithmetic on a few hundred nodes)."""
+    (a, b, c), dx_0, dx_n, uniform = _gradient_weights(np.ascontiguousarray(x, dtype=float).tobytes())
+    if uniform:
+        return np.gradient(f, x, axis=0)
+    if f.ndim == 2:
+        a, b, c = a[:, None], b[:, None], c[:, None]
+    out = np.empty_like(f, dtype=float)
+    out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    out[0] = (f[1] - f[0]) / dx_0
+    out[-1] = (f[-1] - f[-2]) / dx_n
+    return out
+
+
 def _cumtrapz(f: np.ndarray, dZ: float) -> np.ndarray:
     """Cumulative trapezoid along axis 1 (starting at 0)."""
     out = np.zeros_like(f)
@@ -250,7 +278,7 @@ def solve_energy(
         )
     # transformed cross-film mass flux from continuity: d(h rho u)/dx + d(rho W)/dZ = 0
     mflux = h[:, None] * rho * flow.u
-    dm = np.gradient(mflux, x, axis=0)
+    dm = gradient(mflux, x)
     rhoW = -_cumtrapz(dm, dZ)
     rhoW -= Z[None, :] * rhoW[:, -1:]  # close the balance at Z = 1 (discretisation error)
     if not exact_walls:

@@ -16,6 +16,7 @@ from .rheology import roelands_temperature_factor
 from .thermal import (
     EnergyParameters,
     flow_field,
+    gradient,
     layer_properties,
     layer_weights,
     solve_energy,
@@ -193,7 +194,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
             return out, T, flow, outer, math.inf, False
         P, H0 = out.P, out.H0
         x, p, h = _physical(s, P, out.H)
-        dpdx = _smooth(np.gradient(p, x))
+        dpdx = _smooth(gradient(p, x))
         eta, _, rho, _ = layer_properties(p, T, lub)
         flow = flow_field(dpdx, h, eta, c.u1, c.u2, lub.eyring_stress, rheology, Z, wz)
         lf_new = np.log(flow.eta_eff / eta)
@@ -350,7 +351,7 @@ def _eyring_log_factor(s: _Setup, P, H, T, rheology: str):
     c = s.contact
     Z, wz = layer_weights(T.shape[1])
     x, p, h = _physical(s, P, H)
-    dpdx = _smooth(np.gradient(p, x))
+    dpdx = _smooth(gradient(p, x))
     eta, _, _, _ = layer_properties(p, T, s.lub)
     flow = flow_field(dpdx, h, eta, c.u1, c.u2, s.lub.eyring_stress, rheology, Z, wz)
     lf = np.log(flow.eta_eff / eta)
