@@ -169,20 +169,51 @@ def _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz):  # pragma: no c
 
 
 def flow_field(dpdx, h, eta, u1: float, u2: float, tau0: float, rheology: str, Z, wz) -> FlowField:
-    """Shear stress, shear rate, velocity and effective viscosity across the film at every node."""
-    tau1 = wall_stress(dpdx, h, eta, u2 - u1, tau0, rheology, Z, wz)
-    tau = tau1[:, None] + (dpdx * h)[:, None] * Z[None, :]
-    if rheology == "newtonian":
-        gamma = tau / eta
-        eta_eff = eta.copy()
-    else:
-        arg = np.clip(tau / tau0, -700.0, 700.0)
-        gamma = (tau0 / eta) * np.sinh(arg)
-        small = np.abs(arg) < 1e-8
-        eta_eff = np.where(small, eta, tau / np.where(small, 1.0, gamma))
-    dZ = Z[1] - Z[0]
-    u = u1 + h[:, None] * _cumtrapz(gamma, dZ)
+    """Shear stress, shear rate, velocity and effective viscosity across the film at every node (one compiled pass:
+    :func:`wall_stress`, then the layers)."""
+    tau, gamma, u, eta_eff = _flow_layers(
+        np.ascontiguousarray(dpdx, dtype=float), np.ascontiguousarray(h, dtype=float),
+        np.ascontiguousarray(eta, dtype=float), float(u1), float(u2 - u1), float(tau0), rheology == "newtonian",
+        np.ascontiguousarray(Z, dtype=float), np.ascontiguousarray(wz, dtype=float))
     return FlowField(tau=tau, gamma=gamma, u=u, eta_eff=eta_eff)
+
+
+@nb.njit(cache=True, nogil=True)
+def _flow_layers(dpdx, h, eta, u1, u_slide, tau0, newtonian, Z, wz):  # pragma: no cover - numba
+    """:func:`flow_field`'s arrays: the wall stress tau_1 (:func:`_wall_stress`), tau = tau_1 + p' h Z, the shear rate
+    tau/eta (Newtonian) or (tau0/eta) sinh(tau/tau0) (Eyring, the argument clipped to +-700), eta* = tau/gamma
+    (eta where |tau/tau0| < 1e-8) and u = u1 + h int_0^Z gamma dZ' (cumulative trapezoid rule)."""
+    tau1 = _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz)
+    n, nz = eta.shape
+    tau = np.empty((n, nz))
+    gamma = np.empty((n, nz))
+    u = np.empty((n, nz))
+    eta_eff = np.empty((n, nz))
+    dZ = Z[1] - Z[0]
+    for i in range(n):
+        ph = dpdx[i] * h[i]
+        for k in range(nz):
+            t = tau1[i] + ph * Z[k]
+            e = eta[i, k]
+            tau[i, k] = t
+            if newtonian:
+                gamma[i, k] = t / e
+                eta_eff[i, k] = e
+                continue
+            arg = t / tau0
+            if arg < -700.0:
+                arg = -700.0
+            elif arg > 700.0:
+                arg = 700.0
+            g = (tau0 / e) * math.sinh(arg)
+            gamma[i, k] = g
+            eta_eff[i, k] = e if abs(arg) < 1e-8 else t / g
+        u[i, 0] = u1 + h[i] * 0.0
+        acc = 0.0
+        for k in range(1, nz):
+            acc += 0.5 * (gamma[i, k] + gamma[i, k - 1])
+            u[i, k] = u1 + h[i] * (acc * dZ)
+    return tau, gamma, u, eta_eff
 
 
 def reynolds_coefficients(rho, eta_eff, u1: float, u2: float, Z, wz):
