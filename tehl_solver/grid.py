@@ -127,6 +127,15 @@ def build_grid(n: int, rung: int) -> Grid:
                 rung=rung)
 
 
+@lru_cache(maxsize=16)
+def elastic_transposed(grid: Grid) -> np.ndarray:
+    """K^T of ``grid``'s elastic matrix in C order (read-only; built once per grid and process): the Newton matrix
+    of :func:`tehl_solver.isothermal.newton_reynolds` is filled column by column from it."""
+    KT = np.ascontiguousarray(grid.K.T)
+    KT.setflags(write=False)
+    return KT
+
+
 def resolve_nodes(grid) -> int:
     """Node count of a grid specification: None / preset name / int."""
     if grid is None:

@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
+from .grid import elastic_transposed
 from .rheology import dowson_higginson, roelands
 
 
@@ -50,9 +51,11 @@ def film(H0: float, X: np.ndarray, K: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def _fill_jacobian(Jt, K, H, A, dA, B, dB, gf, G, w0, w1, w2, width_in, Pin, Rres):  # pragma: no cover - numba
+def _fill_jacobian(Jt, KT, H, A, dA, B, dB, gf, G, w0, w1, w2, width_in, Pin, Rres):  # pragma: no cover - numba
     """The row-scaled Newton matrix J in one pass over K (instead of a dozen numpy passes), written transposed:
-    ``Jt`` (C order) is J^T, so that ``Jt.T`` is J in the Fortran order that LAPACK's dgetrf factorises in place.
+    ``Jt`` (C order) is J^T, so that ``Jt.T`` is J in the Fortran order that LAPACK's dgetrf factorises in place;
+    ``KT`` is K^T (C order, :func:`tehl_solver.grid.elastic_transposed`), so that a column of J is written from
+    contiguous memory to contiguous memory.
 
     With eps = H^3 A, C = H B, their derivatives in the local P (deps = H^3 dA, dC = H dB) and e = 3 H^2 A, row r
     (node r + 1) is d R / d P_c = alpha_r K[r+1] + beta_r K[r+2] + gamma_r K[r] + delta2_r K[r-1] (the elastic
@@ -64,48 +67,56 @@ def _fill_jacobian(Jt, K, H, A, dA, B, dB, gf, G, w0, w1, w2, width_in, Pin, Rre
     m = Pin.size
     s = np.empty(m)
     cav = np.empty(m, dtype=np.bool_)
-    row = np.empty(m)
+    coef = np.empty((8, m))  # alpha, beta, gamma, delta2, diag, upper, lower, lower2 of every row
+    e = np.empty(m + 2)
+    de = np.empty(m + 2)
+    for k in range(m + 2):
+        e[k] = 3.0 * H[k] * H[k] * A[k]
+        de[k] = H[k] ** 3.0 * dA[k]
     for r in range(m):
-        e0, e1 = 3.0 * H[r] * H[r] * A[r], 3.0 * H[r + 1] * H[r + 1] * A[r + 1]
-        e2 = 3.0 * H[r + 2] * H[r + 2] * A[r + 2]
-        de0, de1, de2 = H[r] ** 3.0 * dA[r], H[r + 1] ** 3.0 * dA[r + 1], H[r + 2] ** 3.0 * dA[r + 2]
-        upper = gf[r + 1] + 0.5 * de2 * G[r + 1]
-        lower = gf[r] - 0.5 * de0 * G[r] - w1[r] * (H[r] * dB[r])
-        diag = -(gf[r + 1] + gf[r]) + 0.5 * de1 * (G[r + 1] - G[r]) - w0[r] * (H[r + 1] * dB[r + 1])
+        e0, e1, e2 = e[r], e[r + 1], e[r + 2]
+        de0, de1, de2 = de[r], de[r + 1], de[r + 2]
         a = 0.5 * e1 * (G[r + 1] - G[r]) - w0[r] * B[r + 1]
         b = 0.5 * e2 * G[r + 1]
         g = -0.5 * e0 * G[r] - w1[r] * B[r]
         d = -w2[r] * B[r - 1] if r >= 1 else 0.0
-        lower2 = -w2[r] * (H[r - 1] * dB[r - 1]) if r >= 2 else 0.0
-        for c in range(m):
-            v = a * K[r + 1, c + 1] + b * K[r + 2, c + 1] + g * K[r, c + 1]
-            if r >= 1:
-                v += d * K[r - 1, c + 1]
-            row[c] = v
-        row[r] += diag
-        if r < m - 1:
-            row[r + 1] += upper
+        diag = -(gf[r + 1] + gf[r]) + 0.5 * de1 * (G[r + 1] - G[r]) - w0[r] * (H[r + 1] * dB[r + 1])
+        coef[0, r], coef[1, r], coef[2, r], coef[3, r], coef[4, r] = a, b, g, d, diag
+        coef[5, r] = gf[r + 1] + 0.5 * de2 * G[r + 1]  # upper
+        coef[6, r] = gf[r] - 0.5 * de0 * G[r] - w1[r] * (H[r] * dB[r])  # lower
+        coef[7, r] = -w2[r] * (H[r - 1] * dB[r - 1]) if r >= 2 else 0.0  # lower2
+        v = a * KT[r + 1, r + 1] + b * KT[r + 1, r + 2] + g * KT[r + 1, r]  # J_rr
         if r >= 1:
-            row[r - 1] += lower
-        if r >= 2:
-            row[r - 2] += lower2
-        col = a + b + g
-        if r >= 1:
-            col += d
-        sr = 1.0 / max(abs(row[r]), 1e-300)
+            v += d * KT[r + 1, r - 1]
+        v += diag
+        sr = 1.0 / max(abs(v), 1e-300)
         s[r] = sr
         cv = Pin[r] <= -(sr * Rres[r])
         cav[r] = cv
-        if cv:
-            for c in range(m + 1):
-                Jt[c, r] = 0.0
-            Jt[r, r] = 1.0
-        else:
-            for c in range(m):
-                Jt[c, r] = row[c] * sr
-            Jt[m, r] = col * sr
-    for c in range(m):
-        Jt[c, m] = width_in[c]
+        col = a + b + g
+        if r >= 1:
+            col += d
+        Jt[m, r] = 0.0 if cv else col * sr
+    for c in range(m):  # column c of J (node c + 1): row c of Jt, from column c + 1 of K
+        kc = KT[c + 1]
+        out = Jt[c]
+        out[0] = coef[0, 0] * kc[1] + coef[1, 0] * kc[2] + coef[2, 0] * kc[0]
+        for r in range(1, m):
+            v = coef[0, r] * kc[r + 1] + coef[1, r] * kc[r + 2] + coef[2, r] * kc[r]
+            v += coef[3, r] * kc[r - 1]
+            out[r] = v
+        out[c] += coef[4, c]
+        if c >= 1:
+            out[c - 1] += coef[5, c - 1]
+        if c + 1 < m:
+            out[c + 1] += coef[6, c + 1]
+        if c + 2 < m:
+            out[c + 2] += coef[7, c + 2]
+        for r in range(m):
+            out[r] = 0.0 if cav[r] else out[r] * s[r]
+        if cav[c]:
+            out[c] = 1.0
+        out[m] = width_in[c]
     Jt[m, m] = 0.0
     return s, cav
 
@@ -355,7 +366,8 @@ def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):
     the matrix cannot be factorised."""
     m = Pin.size
     Jt = np.empty((m + 1, m + 1))
-    s, cav = _fill_jacobian(Jt, K, H, A, dA, B, dB, g, G, grid.w0, grid.w1, grid.w2, grid.width[1:-1], Pin, Rres)
+    s, cav = _fill_jacobian(Jt, elastic_transposed(grid), H, A, dA, B, dB, g, G, grid.w0, grid.w1, grid.w2,
+                            grid.width[1:-1], Pin, Rres)
     lu, piv, info = lapack.dgetrf(Jt.T, overwrite_a=True)
     if info < 0:  # pragma: no cover - dgetrf reports only illegal arguments
         raise ValueError(f"illegal value in {-info}th argument of internal getrf")
