@@ -334,18 +334,12 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
         return flux_upstream(*wall_flux(T))
 
     if krylov:
-        fused = None
         if linear is not None:
-            Mc = np.ascontiguousarray(Moff)
-            j1, j2 = float(jae[0]), float(jae[1])
             # the constant part of the fluxes (sources of the wall half cells)
             y_0 = upstream(np.zeros((n, nz))) if constant is None else flux_upstream(constant[0], constant[1])
-
-            def upstream(T):  # noqa: F811 - the same terms, compiled
-                return y_0 + wall_upstream(np.ascontiguousarray(T).ravel(), nz, linear, Mc, j1, j2)
-
-            fused = (lu_t, kl, ku, piv, scale, nz, linear, Mc, j1, j2)
-        return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol, fused)
+            fused = (lu_t, kl, ku, piv, scale, nz, linear, np.ascontiguousarray(Moff), float(jae[0]), float(jae[1]))
+            return _krylov_walls_fused(fused, base, y_0, T_prev, rtol, n, nz)
+        return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol)
     T = T_prev
     for _ in range(sweeps):
         T_new = solve_with(upstream(T), base)
@@ -356,7 +350,7 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     return T
 
 
-def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: float, fused=None, restart: int = 30,
+def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: float, restart: int = 30,
                   cycles: int = 4):
     """Temperatures with the walls' upstream parts y solved exactly from y = K y + y_b, K y = up(A^-1 S y) - up(0),
     by restarted GMRES (:func:`gmres`'s algorithm) started from y = up(T_prev), y_b = up(A^-1 b).
@@ -364,8 +358,7 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     The temperatures are affine in y, T = T_b + A^-1 S y, so the band solves A^-1 S v of the Krylov vectors and
     their operator products are kept and combined with the GMRES coefficients: T and the true residual
     y_b - (I - K) y come out of the same combinations as y, without two more band solves and one more product.
-    ``fused``, if given, holds the arguments of :func:`wall_operator` (all but ``v``): the products are then compiled
-    and the whole restarted GMRES runs in one compiled call (:func:`_gmres_fused`, the same algorithm).
+    With compiled products the whole solve runs in one compiled call instead (:func:`_krylov_walls_fused`).
     Raises ConvergenceError when the relative residual stays above max(1e-6, 100 rtol)."""
     N = n * nz
     zero = np.zeros(N)
@@ -381,9 +374,6 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
         return z.ravel(), v - (upstream(z) - y_0)
 
     y = upstream(T_prev)  # the starting wall parts: those of the previous temperatures
-    if fused is not None:
-        y, z_y, a_y, products[0] = _gmres_fused(*fused, y, y_b, bnorm, rtol, restart, cycles)
-        return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
     y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
     z_y, a_y = apply(y)
     rel = math.inf
@@ -425,6 +415,46 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
         z_y = z_y + Zs[:k].T @ c
         a_y = a_y + AV[:k].T @ c
     return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
+
+
+def _krylov_walls_fused(fused, base, y_0, T_prev, rtol: float, n: int, nz: int, restart: int = 30, cycles: int = 4):
+    """:func:`_krylov_walls` with compiled products (``fused``: the arguments of :func:`wall_operator` but ``v``;
+    y_0: the upstream parts of the fluxes' constant part), the whole solve in one compiled call
+    (:func:`_krylov_kernel`: the same operations); ConvergenceError as there."""
+    T_start = np.ascontiguousarray(T_prev, dtype=float).ravel()
+    T, rel, finite, products = _krylov_kernel(*fused, base, y_0, T_start, rtol, restart, cycles)
+    if not (rel <= max(1e-6, 100.0 * rtol) and finite):
+        raise ConvergenceError(f"GMRES of the energy equation's wall coupling did not converge (relative "
+                               f"residual {rel:.3g} after {products} operator products)", residual=float(rel),
+                               iterations=products)
+    return T.reshape(n, nz)
+
+
+@nb.njit(cache=True, nogil=True)
+def _krylov_kernel(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, base, y_0, T_prev, rtol, restart,
+                   cycles):  # pragma: no cover - numba
+    """The fused path of :func:`_krylov_walls` in one call: T_b = A^-1 S b, y_b = y_0 + K-part of T_b, the start
+    y = y_0 + K-part of ``T_prev``, :func:`_gmres_fused`, then T = T_b + A^-1 S y and the true relative residual.
+    Returns ``(T, rel, finite, products)`` (T flat; ``finite``: whether y is)."""
+    n = lin.shape[2]
+    b = base.copy()
+    for i in range(n):  # the wall rows of solve_with(0, base)
+        b[i * nz] += 0.0
+        b[i * nz + nz - 1] += 0.0
+    T_b = band_solve_t(lu_t, kl, ku, piv, b * scale)
+    y_b = y_0 + wall_upstream(T_b, nz, lin, Moff, jae1, jae2)
+    bnorm = math.sqrt(np.dot(y_b, y_b))
+    if bnorm == 0.0:
+        bnorm = 1.0
+    y = y_0 + wall_upstream(T_prev, nz, lin, Moff, jae1, jae2)
+    y, z_y, a_y, products = _gmres_fused(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, y, y_b, bnorm, rtol,
+                                         restart, cycles)
+    r = y_b - a_y
+    rel = math.sqrt(np.dot(r, r)) / bnorm
+    finite = True
+    for v in y:
+        finite = finite and math.isfinite(v)
+    return T_b + z_y, rel, finite, products
 
 
 def _checked_walls(T_b, y, z_y, a_y, y_b, bnorm: float, rtol: float, products: int, n: int, nz: int):
