@@ -56,6 +56,137 @@ def face_fluxes(h: np.ndarray, rho: np.ndarray, u: np.ndarray, wz: np.ndarray, w
 
 
 @nb.njit(cache=True, nogil=True)
+def fv_fluxes(x, h, rho, u, wz):  # pragma: no cover - numba
+    """:func:`cell_widths` and :func:`face_fluxes` in one compiled pass, the same arithmetic (the film's mass flux
+    Q the mean over the thin film's faces by numpy's pairwise summation, :func:`_pairwise_sum`). Returns
+    ``(width, Mf, Wf, Q)``."""
+    n, nz = rho.shape
+    width = np.empty(n)
+    f_lo = x[0]
+    for i in range(n):
+        f_hi = 0.5 * (x[i + 1] + x[i]) if i < n - 1 else x[n - 1]
+        width[i] = f_hi - f_lo
+        f_lo = f_hi
+    Mf = np.empty((n + 1, nz))
+    for k in range(nz):
+        Mf[0, k] = h[0] * rho[0, k] * u[0, k]
+        prev = Mf[0, k]
+        for i in range(1, n):
+            m = h[i] * rho[i, k] * u[i, k]
+            Mf[i, k] = 0.5 * (m + prev)
+            prev = m
+        Mf[n, k] = prev
+    Qf = np.dot(Mf, wz)
+    hf = np.empty(n + 1)
+    hf[0], hf[n] = h[0], h[n - 1]
+    for i in range(1, n):
+        hf[i] = 0.5 * (h[i] + h[i - 1])
+    cut = 1.2 * _nan_min(hf)
+    thin = np.empty(n + 1)
+    count = 0
+    for i in range(n + 1):
+        if hf[i] <= cut:
+            thin[count] = Qf[i]
+            count += 1
+    Q = _pairwise_sum(thin, 0, count) / count
+    for i in range(n + 1):
+        dq = Q - Qf[i]
+        for k in range(nz):
+            Mf[i, k] += dq
+    Wf = np.empty((n, nz - 1))
+    for i in range(n):
+        acc = 0.0
+        for k in range(nz - 1):
+            acc += (Mf[i + 1, k] - Mf[i, k]) * wz[k]
+            Wf[i, k] = -acc / width[i]
+    return width, Mf, Wf, Q
+
+
+@nb.njit(cache=True, nogil=True)
+def _pairwise_sum(a, lo, n):  # pragma: no cover - numba
+    """numpy's pairwise summation of a[lo:lo + n] (``numpy.add.reduce`` of a contiguous float64 array), the same
+    result to the last bit: blocks of up to 128 by :func:`_block_sum`, larger ranges split in two (the first part
+    n/2 rounded down to a multiple of 8) and the two sums added; numpy's recursion on an explicit stack (a cached
+    numba kernel must not call itself)."""
+    los = np.empty(64, np.int64)
+    ns = np.empty(64, np.int64)
+    phase = np.zeros(64, np.int64)
+    lefts = np.empty(64)
+    top = 0
+    los[0], ns[0] = lo, n
+    ret = 0.0
+    descending = True
+    while True:
+        if descending:
+            size = ns[top]
+            if size <= 128:
+                ret = _block_sum(a, los[top], size)
+                top -= 1
+                descending = False
+            else:
+                half = size // 2
+                half -= half % 8
+                top += 1
+                los[top], ns[top], phase[top] = los[top - 1], half, 0
+            continue
+        if top < 0:
+            return ret
+        if phase[top] == 0:  # the first part is summed: on to the second
+            lefts[top] = ret
+            phase[top] = 1
+            size = ns[top]
+            half = size // 2
+            half -= half % 8
+            top += 1
+            los[top], ns[top], phase[top] = los[top - 1] + half, size - half, 0
+            descending = True
+        else:
+            ret = lefts[top] + ret
+            top -= 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _block_sum(a, lo, n):  # pragma: no cover - numba
+    """numpy's pairwise sum of at most 128 values a[lo:lo + n]: sequential below 8, else eight partial sums."""
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        b = lo + i
+        r0 += a[b]
+        r1 += a[b + 1]
+        r2 += a[b + 2]
+        r3 += a[b + 3]
+        r4 += a[b + 4]
+        r5 += a[b + 5]
+        r6 += a[b + 6]
+        r7 += a[b + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@nb.njit(cache=True, nogil=True)
+def _nan_min(a):  # pragma: no cover - numba
+    """numpy.min of a 1-d array (NaN if any entry is NaN)."""
+    out = a[0]
+    for v in a:
+        if v != v:
+            return v
+        if v < out:
+            out = v
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
 def fill_energy_band_fv(ab_t, rhs, scale, lin, src, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdiag, cp, k_oil,
                         c_th, rho0, jae1, jae2, T0, dZ):  # pragma: no cover - numba
     """Finite-volume energy rows, the rows divided by h (per unit volume, like the advective rows), equilibrated

@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .energy_fv import FVWalls, cell_widths, face_fluxes, fill_energy_band_fv
+from .energy_fv import FVWalls, fill_energy_band_fv, fv_fluxes
 from .energy_linalg import solve_band_with_walls
 from .rheology import dowson_higginson, roelands
 
@@ -487,8 +487,7 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
     jae = (prm.jaeger1, prm.jaeger2)
     if rhoW is None:  # conservative finite volumes (rho W from the discrete continuity of every cell)
         _, wz = layer_weights(nz)
-        width = cell_widths(x)
-        Mf, Wf, _ = face_fluxes(h, rho, flow.u, wz, width)
+        width, Mf, Wf, _ = fv_fluxes(x, h, rho, flow.u, wz)  # cell_widths and face_fluxes in one compiled pass
         # equilibrated rows in transposed band storage, the walls' flux coefficients beside them (one pass)
         ab_t = np.zeros((N, 2 * kl + ku + 1))
         scale, linear, src = np.empty(N), np.zeros((2, 6, n)), np.empty((2, n))
