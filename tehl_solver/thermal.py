@@ -31,7 +31,8 @@ import scipy.sparse.linalg as spla
 
 from .energy_fv import FVWalls, fill_energy_band_fv, fv_fluxes
 from .energy_linalg import solve_band_with_walls
-from .rheology import dowson_higginson, roelands
+from .properties import ROELANDS_P_R
+from .rheology import DH_A, DH_B, dowson_higginson, roelands, roelands_temperature_factor
 
 
 @dataclass
@@ -526,10 +527,45 @@ def _tril(n: int):
 
 def layer_properties(p, T, lub, temperature_factor=None):
     """Viscosity, d ln(eta)/dp, density and d ln(rho)/dp in each layer for pressures ``p`` (n,) [Pa]
-    (``temperature_factor``: the Roelands temperature part of ``T``, if already at hand)."""
-    eta, dln_eta = roelands(p[:, None], T, lub, temperature_factor)
-    rho_r, drho = dowson_higginson(p[:, None], T, lub)
-    return eta, dln_eta, rho_r * lub.density, drho / rho_r
+    (``temperature_factor``: the Roelands temperature part of ``T``, if already at hand): the arithmetic of
+    :func:`tehl_solver.rheology.roelands` and :func:`tehl_solver.rheology.dowson_higginson`, in one compiled pass
+    for the thermal solve's shapes (p of shape (n,), T of shape (n, nz))."""
+    p = np.asarray(p)
+    T = np.asarray(T)
+    if p.ndim != 1 or T.ndim != 2 or p.dtype != np.float64 or T.dtype != np.float64:
+        eta, dln_eta = roelands(p[:, None], T, lub, temperature_factor)
+        rho_r, drho = dowson_higginson(p[:, None], T, lub)
+        return eta, dln_eta, rho_r * lub.density, drho / rho_r
+    tf = roelands_temperature_factor(T, lub) if temperature_factor is None else temperature_factor
+    return _layer_properties(np.ascontiguousarray(p), np.ascontiguousarray(T), np.ascontiguousarray(tf, dtype=float),
+                             float(lub.viscosity), float(lub.roelands_a), float(lub.roelands_z), float(lub.density),
+                             float(lub.thermal_expansion), float(lub.reference_temperature))
+
+
+@nb.njit(cache=True, nogil=True)
+def _layer_properties(p, T, tf, eta0, a, z, rho0, c_th, T_ref):  # pragma: no cover - numba
+    """:func:`layer_properties` node by node (seed Eqs. 9 and 10), the same expressions as the numpy ones."""
+    n, nz = T.shape
+    eta = np.empty((n, nz))
+    dln = np.empty((n, nz))
+    rho = np.empty((n, nz))
+    dlr = np.empty((n, nz))
+    az = a * z
+    for i in range(n):
+        pi = p[i] if (p[i] >= 0.0 or p[i] != p[i]) else 0.0
+        base = 1.0 + pi / ROELANDS_P_R
+        pz = base**z
+        q = 1.0 + DH_B * pi
+        dh = DH_A * pi / q
+        drho = DH_A / (q * q)
+        for k in range(nz):
+            t = tf[i, k]
+            eta[i, k] = eta0 * math.exp(a * (pz * t - 1.0))
+            dln[i, k] = az * pz / base / ROELANDS_P_R * t
+            rr = 1.0 + dh - c_th * (T[i, k] - T_ref)
+            rho[i, k] = rr * rho0
+            dlr[i, k] = drho / rr
+    return eta, dln, rho, dlr
 
 
 def surface_coefficient(solid, speed: float, b: float) -> float:

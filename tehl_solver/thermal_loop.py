@@ -90,6 +90,7 @@ def _thermal_coeffs(s: _Setup, T, factor):
     def coeffs(P):
         return thermal_coefficients(P, t_factor, factor, T, s.ph, lub, c.u1, c.u2, Z, wz, scale_A, scale_B)
 
+    coeffs.t_factor = t_factor  # for the layer properties at the same temperatures
     return coeffs
 
 
@@ -185,8 +186,9 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         # inexact inner solves: a few chord Newton steps while the temperatures move by more than _SETTLED_K, more
         # once they settle (on the last converged inner solve's Newton matrix), and a strict solve at the end
         settled = dT < _SETTLED_K
+        coeffs = _thermal_coeffs(s, T, factor)
         out = newton_reynolds(
-            s.grid, _thermal_coeffs(s, T, factor), P, H0, max_step=max_step,
+            s.grid, coeffs, P, H0, max_step=max_step,
             max_iter=_SETTLED_NEWTON if settled else _INNER_NEWTON, tol=1e-6, chord=True,
             factors=out.factors if settled and _REUSE else None,
         )
@@ -195,7 +197,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         P, H0 = out.P, out.H0
         x, p, h = _physical(s, P, out.H)
         dpdx = _smooth(gradient(p, x))
-        eta, _, rho, _ = layer_properties(p, T, lub)
+        eta, _, rho, _ = layer_properties(p, T, lub, coeffs.t_factor)
         flow = flow_field(dpdx, h, eta, c.u1, c.u2, lub.eyring_stress, rheology, Z, wz)
         lf_new = np.log(flow.eta_eff / eta)
         # the advective rows while the temperatures still move by more than _SWITCH_K per iteration (they are
