@@ -336,9 +336,9 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     if krylov:
         if linear is not None:
             # the constant part of the fluxes (sources of the wall half cells)
-            y_0 = upstream(np.zeros((n, nz))) if constant is None else flux_upstream(constant[0], constant[1])
+            q_0 = np.array(wall_flux(np.zeros((n, nz))) if constant is None else constant, dtype=float)
             fused = (lu_t, kl, ku, piv, scale, nz, linear, np.ascontiguousarray(Moff), float(jae[0]), float(jae[1]))
-            return _krylov_walls_fused(fused, base, y_0, T_prev, rtol, n, nz)
+            return _krylov_walls_fused(fused, base, q_0, T_prev, rtol, n, nz)
         return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol)
     T = T_prev
     for _ in range(sweeps):
@@ -417,12 +417,12 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
 
 
-def _krylov_walls_fused(fused, base, y_0, T_prev, rtol: float, n: int, nz: int, restart: int = 30, cycles: int = 4):
+def _krylov_walls_fused(fused, base, q_0, T_prev, rtol: float, n: int, nz: int, restart: int = 30, cycles: int = 4):
     """:func:`_krylov_walls` with compiled products (``fused``: the arguments of :func:`wall_operator` but ``v``;
-    y_0: the upstream parts of the fluxes' constant part), the whole solve in one compiled call
+    q_0: the constant part of the two wall fluxes, shape (2, n)), the whole solve in one compiled call
     (:func:`_krylov_kernel`: the same operations); ConvergenceError as there."""
     T_start = np.ascontiguousarray(T_prev, dtype=float).ravel()
-    T, rel, finite, products = _krylov_kernel(*fused, base, y_0, T_start, rtol, restart, cycles)
+    T, rel, finite, products = _krylov_kernel(*fused, base, q_0, T_start, rtol, restart, cycles)
     if not (rel <= max(1e-6, 100.0 * rtol) and finite):
         raise ConvergenceError(f"GMRES of the energy equation's wall coupling did not converge (relative "
                                f"residual {rel:.3g} after {products} operator products)", residual=float(rel),
@@ -431,12 +431,21 @@ def _krylov_walls_fused(fused, base, y_0, T_prev, rtol: float, n: int, nz: int, 
 
 
 @nb.njit(cache=True, nogil=True)
-def _krylov_kernel(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, base, y_0, T_prev, rtol, restart,
+def _krylov_kernel(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, base, q_0, T_prev, rtol, restart,
                    cycles):  # pragma: no cover - numba
-    """The fused path of :func:`_krylov_walls` in one call: T_b = A^-1 S b, y_b = y_0 + K-part of T_b, the start
-    y = y_0 + K-part of ``T_prev``, :func:`_gmres_fused`, then T = T_b + A^-1 S y and the true relative residual.
-    Returns ``(T, rel, finite, products)`` (T flat; ``finite``: whether y is)."""
+    """The fused path of :func:`_krylov_walls` in one call: y_0 = jae M_up q_0 (the constant part of the fluxes),
+    T_b = A^-1 S b, y_b = y_0 + K-part of T_b, the start y = y_0 + K-part of ``T_prev``, :func:`_gmres_fused`,
+    then T = T_b + A^-1 S y and the true relative residual. Returns ``(T, rel, finite, products)`` (T flat;
+    ``finite``: whether y is)."""
     n = lin.shape[2]
+    Q = np.empty((n, 2))
+    Q[:, 0] = q_0[0]
+    Q[:, 1] = q_0[1]
+    up = np.dot(Moff, Q)  # one product for both walls (BLAS, as numpy's)
+    y_0 = np.empty(2 * n)
+    for i in range(n):
+        y_0[i] = jae1 * up[i, 0]
+        y_0[n + i] = jae2 * up[i, 1]
     b = base.copy()
     for i in range(n):  # the wall rows of solve_with(0, base)
         b[i * nz] += 0.0
