@@ -21,6 +21,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .isothermal import _nan_min
+
 
 def cell_widths(x: np.ndarray) -> np.ndarray:
     """Widths [m] of the cells around the nodes ``x`` (faces half-way between nodes, half cells at the ends)."""
@@ -172,18 +174,6 @@ def _block_sum(a, lo, n):  # pragma: no cover - numba
         res += a[lo + i]
         i += 1
     return res
-
-
-@nb.njit(cache=True, nogil=True)
-def _nan_min(a):  # pragma: no cover - numba
-    """numpy.min of a 1-d array (NaN if any entry is NaN)."""
-    out = a[0]
-    for v in a:
-        if v != v:
-            return v
-        if v < out:
-            out = v
-    return out
 
 
 @nb.njit(cache=True, nogil=True)

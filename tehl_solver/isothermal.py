@@ -29,7 +29,8 @@ import scipy.linalg as sla
 from scipy.linalg import lapack
 
 from .grid import elastic_transposed
-from .rheology import dowson_higginson, roelands
+from .properties import ROELANDS_P_R
+from .rheology import DH_A, DH_B, roelands_temperature_factor
 
 
 @dataclass
@@ -377,15 +378,41 @@ def _newton_matrix(grid, K, A, dA, B, dB, H, g, G, Pin, Rres):
 
 
 def isothermal_coeffs(ph: float, lam: float, T0: float, lub):
-    """Return ``coeffs(P)`` of the isothermal Newtonian Reynolds equation (A = rho/(eta lambda), B = rho)."""
+    """Return ``coeffs(P)`` of the isothermal Newtonian Reynolds equation (A = rho/(eta lambda), B = rho): the
+    arithmetic of :func:`tehl_solver.rheology.roelands` and :func:`tehl_solver.rheology.dowson_higginson` at T0,
+    node by node in one compiled pass."""
+    thermal = float(roelands_temperature_factor(T0, lub))
+    c_term = float(lub.thermal_expansion * (np.asarray(T0) - lub.reference_temperature))
+    args = (float(ph), float(lam), float(lub.viscosity), float(lub.roelands_a), float(lub.roelands_z), thermal, c_term)
 
     def coeffs(P):
-        p = ph * P
-        eta, dln_eta = roelands(p, T0, lub)
-        rho, drho = dowson_higginson(p, T0, lub)
-        eta_bar = eta / lub.viscosity
-        A = rho / (eta_bar * lam)
-        dA = A * (drho / rho - dln_eta) * ph
-        return A, dA, rho, drho * ph
+        return _isothermal_coefficients(np.ascontiguousarray(P, dtype=float), *args)
 
     return coeffs
+
+
+@nb.njit(cache=True, nogil=True)
+def _isothermal_coefficients(P, ph, lam, eta0, a, z, thermal, c_term):  # pragma: no cover - numba
+    """``(A, dA, B, dB)`` of :func:`isothermal_coeffs` (Roelands and Dowson-Higginson, seed Eqs. 9 and 10)."""
+    n = P.size
+    A = np.empty(n)
+    dA = np.empty(n)
+    B = np.empty(n)
+    dB = np.empty(n)
+    for i in range(n):
+        p = ph * P[i]
+        if not (p >= 0.0 or p != p):
+            p = 0.0
+        base = 1.0 + p / ROELANDS_P_R
+        pz = base**z
+        eta = eta0 * math.exp(a * (pz * thermal - 1.0))
+        dln = a * z * pz / base / ROELANDS_P_R * thermal
+        q = 1.0 + DH_B * p
+        rho = 1.0 + DH_A * p / q - c_term
+        drho = DH_A / (q * q)
+        Ai = rho / (eta / eta0 * lam)
+        A[i] = Ai
+        dA[i] = Ai * (drho / rho - dln) * ph
+        B[i] = rho
+        dB[i] = drho * ph
+    return A, dA, B, dB
