@@ -421,13 +421,13 @@ def _sparse_wall_rows(rows, cols, vals, rhs, M, h, prm, n: int, nz: int, dZ: flo
 
 
 @nb.njit(cache=True, nogil=True)
-def _fill_energy_band(ab, rhs, x, h, u, rho, rhoW, dpdx, tau, gamma, Mdiag, cp, k_oil, c_th, rho0, jae1, jae2,
-                      T0, dZ):  # pragma: no cover - numba
-    """Energy rows in LAPACK band storage ``ab[kl + ku + r - c, c] = A[r, c]`` (kl = ku = nz) and their
-    right-hand side (walls: set later by the sweeps); the same rows as the sparse assembly of
+def _fill_energy_band(ab_t, rhs, scale, x, h, u, rho, rhoW, dpdx, tau, gamma, Mdiag, cp, k_oil, c_th, rho0, jae1,
+                      jae2, T0, dZ):  # pragma: no cover - numba
+    """Advective energy rows, equilibrated (each row divided by its |diagonal|, the factor kept in ``scale``) in
+    transposed LAPACK band storage ``ab_t[c, kl + ku + r - c] = A[r, c] / |A[r, r]|`` (kl = ku = nz), and their
+    right-hand side, unscaled (walls: set later by the sweeps); the same rows as the sparse assembly of
     :func:`solve_energy`."""
     n, nz = rho.shape
-    N = n * nz
     off = 2 * nz  # kl + ku
     for i in range(n):
         hd = h[i] * dZ
@@ -444,30 +444,32 @@ def _fill_energy_band(ab, rhs, x, h, u, rho, rhoW, dpdx, tau, gamma, Mdiag, cp, 
             diag = a_b + a_f + abs(wv) + 2.0 * cond - comp
             inflow = fwd and i == 0
             if inflow:  # oil enters at T0: unit row
-                ab[off, r] = 1.0
+                scale[r] = 1.0
+                ab_t[r, off] = 1.0
                 rhs[r] = T0
                 continue
-            ab[off, r] = diag
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
             rhs[r] = abs(tau[i, k] * gamma[i, k])
             if i > 0:  # (i - 1, k): r - c = nz
-                ab[off + nz, r - nz] = -a_b
+                ab_t[r - nz, off + nz] = -a_b * sc
             if i < n - 1:  # (i + 1, k): r - c = -nz
-                ab[off - nz, r + nz] = -a_f
-            ab[off + 1, r - 1] = (-(wv if wv >= 0.0 else 0.0)) - cond  # (i, k - 1)
-            ab[off - 1, r + 1] = (0.0 if wv >= 0.0 else wv) - cond  # (i, k + 1)
+                ab_t[r + nz, off - nz] = -a_f * sc
+            ab_t[r - 1, off + 1] = ((-(wv if wv >= 0.0 else 0.0)) - cond) * sc  # (i, k - 1)
+            ab_t[r + 1, off - 1] = ((0.0 if wv >= 0.0 else wv) - cond) * sc  # (i, k + 1)
         # walls (seed Eq. 13), local part of the heat-source integral: T_w + c M_ii (3 T_w - 4 T_1 + T_2)
         coef = k_oil / (2.0 * dZ * h[i])
-        g1 = jae1 * Mdiag[i] * coef
-        r = i * nz
-        ab[off, r] = 1.0 + 3.0 * g1
-        ab[off - 1, r + 1] = -4.0 * g1
-        ab[off - 2, r + 2] = g1
-        g2 = jae2 * Mdiag[i] * coef
-        r = i * nz + nz - 1
-        ab[off, r] = 1.0 + 3.0 * g2
-        ab[off + 1, r - 1] = -4.0 * g2
-        ab[off + 2, r - 2] = g2
-    return N
+        for wall in range(2):
+            g = (jae1 if wall == 0 else jae2) * Mdiag[i] * coef
+            r = i * nz if wall == 0 else i * nz + nz - 1
+            step = 1 if wall == 0 else -1  # towards the oil
+            diag = 1.0 + 3.0 * g
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
+            ab_t[r + step, off - step] = -4.0 * g * sc
+            ab_t[r + 2 * step, off - 2 * step] = g * sc
 
 
 def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps, M_upstream, walls_krylov=True,
@@ -501,8 +503,9 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
                                 prm.T0).fluxes
         return solve_band_with_walls(ab_t, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
                                      sweeps=sweeps, rtol=rtol, linear=linear, scale=scale, constant=src)
-    ab = np.zeros((2 * kl + ku + 1, N))
-    _fill_energy_band(ab, rhs, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
+    ab_t = np.zeros((N, 2 * kl + ku + 1))
+    scale = np.empty(N)
+    _fill_energy_band(ab_t, rhs, scale, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
     coef = prm.k_oil / (2.0 * dZ * h)
 
     def wall_flux(T):
@@ -513,8 +516,8 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
     for wall, layers in enumerate(((0, 1, 2), (nz - 1, nz - 2, nz - 3))):
         linear[wall, 0], linear[wall, 1], linear[wall, 2] = -3.0 * coef, 4.0 * coef, -coef
         linear[wall, 5, :3] = layers
-    return solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
-                                 sweeps=sweeps, rtol=rtol, linear=linear)
+    return solve_band_with_walls(ab_t, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
+                                 sweeps=sweeps, rtol=rtol, linear=linear, scale=scale)
 
 
 @lru_cache(maxsize=8)
