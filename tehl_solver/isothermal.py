@@ -123,7 +123,7 @@ def _fill_jacobian(Jt, KT, H, A, dA, B, dB, gf, G, w0, w1, w2, width_in, Pin, Rr
 
 
 @nb.njit(cache=True, nogil=True)
-def _release_outlet(X, P, reach=3.0):  # pragma: no cover - numba
+def _release_outlet(X, P, reach, two):  # pragma: no cover - numba
     """Move the outlet (cavitation) front downstream in one go where the pressure still falls steeply (in place).
 
     An active-set Newton releases a cavitated node only when its neighbour upstream is pressurised, so a front
@@ -131,7 +131,9 @@ def _release_outlet(X, P, reach=3.0):  # pragma: no cover - numba
     seed Eq. 6) the pressure falls like (X_f - X)^2, so sqrt(P) extrapolated linearly from the last two
     pressurised nodes estimates the front X_f; nodes up to ``reach`` times that distance get positive trial
     pressures and join the Reynolds rows (an overshoot is cut back by the next Newton step). At a converged
-    front the extrapolation ends at the front and nothing changes. (Compiled into :func:`_newton_update`.)
+    front the extrapolation ends at the front and nothing changes. (Compiled into :func:`_newton_update`.) ``two``
+    is 2.0, passed at run time: the trial pressures are squared by libm's pow(v, 2.0), as Python's ``v ** 2``
+    squares them (pow may differ from v * v in the last bit, and the compiler would fold a constant exponent).
     """
     n = P.size
     k = 0
@@ -155,8 +157,7 @@ def _release_outlet(X, P, reach=3.0):  # pragma: no cover - numba
     x_f = X[c - 1] + reach * dist
     j = c
     while j < n - 1 and X[j] < x_f:
-        v = q1 * (x_f - X[j]) / (x_f - X[c - 1])
-        P[j] = v * v
+        P[j] = math.pow(q1 * (x_f - X[j]) / (x_f - X[c - 1]), two)
         j += 1
 
 
@@ -196,12 +197,12 @@ def _newton_rhs(P, s, Rres, cav, width_in):  # pragma: no cover - numba
 
 
 @nb.njit(cache=True, nogil=True)
-def _newton_update(X, K, P, H0, H, delta, max_step, i0, pmax):  # pragma: no cover - numba
+def _newton_update(X, K, P, H0, H, delta, max_step, i0, pmax, two):  # pragma: no cover - numba
     """The damped Newton update of :func:`newton_reynolds` from its step ``delta`` (pressures at the interior nodes,
     then the approach): the step cut to ``max_step`` in P and halved (at most 30 times) until the film stays above
     a twentieth of the old minimum, the pressures cut at zero, the outlet released (:func:`_release_outlet`).
     Returns ``(P, H0, H, step, lam, status)``, step = the relative size of the step taken; status 0, or 1 where
-    ``delta`` is not finite (nothing updated), 2 where the new state is not."""
+    ``delta`` is not finite (nothing updated), 2 where the new state is not; ``two`` = 2.0 (:func:`_release_outlet`)."""
     n = P.size
     m = n - 2
     for r in range(m + 1):
@@ -233,7 +234,7 @@ def _newton_update(X, K, P, H0, H, delta, max_step, i0, pmax):  # pragma: no cov
         lam *= 0.5
     a, b = lam * big / pmax, abs(lam * dH0) / hc_scale
     step = b if b > a else a
-    _release_outlet(X, P_new)
+    _release_outlet(X, P_new, 3.0, two)
     ok = math.isfinite(H0_new)
     for i in range(n):
         ok = ok and math.isfinite(P_new[i])
@@ -310,7 +311,7 @@ def newton_reynolds(
                 break
         rhs, residual, pmax = _newton_rhs(P, s, Rres, cav, width_in)  # complementarity rows, load balance
         P_new, H0_new, H_new, step, lam, status = _newton_update(X, K, P, H0, H, _lu_solve(lu, rhs), max_step,
-                                                                 i0, pmax)
+                                                                 i0, pmax, 2.0)
         if status == 1:
             break
         P, H0, H = P_new, H0_new, H_new
