@@ -122,6 +122,9 @@ def _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz):  # pragma: no c
     viscosity and no p' term."""
     n, nz = eta.shape
     out = np.empty(n)
+    phz = np.empty(nz)  # per node: p' h Z_k, wz_k / eta_k and tau0 wz_k / eta_k (the same values every Newton step)
+    inv_k = np.empty(nz)
+    tinv_k = np.empty(nz)
     for i in range(n):
         hi_ = h[i]
         f0 = 0.0
@@ -142,14 +145,17 @@ def _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz):  # pragma: no c
         scale = hi_ * tau0 * f0
         target = math.asinh(u_slide / scale)
         t = min(max(tau0 * target - 0.5 * ph, lo), hi)
+        for k in range(nz):
+            phz[k] = ph * Z[k]
+            inv_k[k] = wz[k] / eta[i, k]
+            tinv_k[k] = tau0 * inv_k[k]
         for _ in range(60):
             G = 0.0
             dG = 0.0
             for k in range(nz):
-                arg = min(max((t + ph * Z[k]) / tau0, -700.0), 700.0)
-                inv = wz[k] / eta[i, k]
-                G += tau0 * inv * math.sinh(arg)
-                dG += inv * math.cosh(arg)
+                arg = min(max((t + phz[k]) / tau0, -700.0), 700.0)
+                G += tinv_k[k] * math.sinh(arg)
+                dG += inv_k[k] * math.cosh(arg)
             G *= hi_
             dG *= hi_
             q = G / scale
