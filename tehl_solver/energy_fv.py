@@ -21,6 +21,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .isothermal import _nan_min
+
 
 def cell_widths(x: np.ndarray) -> np.ndarray:
     """Widths [m] of the cells around the nodes ``x`` (faces half-way between nodes, half cells at the ends)."""
@@ -56,16 +58,139 @@ def face_fluxes(h: np.ndarray, rho: np.ndarray, u: np.ndarray, wz: np.ndarray, w
 
 
 @nb.njit(cache=True, nogil=True)
-def fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdiag, cp, k_oil, c_th, rho0,
-                        jae1, jae2, T0, dZ):  # pragma: no cover - numba
-    """Finite-volume energy rows in LAPACK band storage ``ab[kl + ku + r - c, c] = A[r, c]`` (kl = ku = nz),
-    the rows divided by h (per unit volume, like the advective rows); wall rows: the local part of the moving
-    heat source (the upstream part is set by the caller)."""
+def fv_fluxes(x, h, rho, u, wz):  # pragma: no cover - numba
+    """:func:`cell_widths` and :func:`face_fluxes` in one compiled pass, the same arithmetic (the film's mass flux
+    Q the mean over the thin film's faces by numpy's pairwise summation, :func:`_pairwise_sum`). Returns
+    ``(width, Mf, Wf, Q)``."""
+    n, nz = rho.shape
+    width = np.empty(n)
+    f_lo = x[0]
+    for i in range(n):
+        f_hi = 0.5 * (x[i + 1] + x[i]) if i < n - 1 else x[n - 1]
+        width[i] = f_hi - f_lo
+        f_lo = f_hi
+    Mf = np.empty((n + 1, nz))
+    for k in range(nz):
+        Mf[0, k] = h[0] * rho[0, k] * u[0, k]
+        prev = Mf[0, k]
+        for i in range(1, n):
+            m = h[i] * rho[i, k] * u[i, k]
+            Mf[i, k] = 0.5 * (m + prev)
+            prev = m
+        Mf[n, k] = prev
+    Qf = np.dot(Mf, wz)
+    hf = np.empty(n + 1)
+    hf[0], hf[n] = h[0], h[n - 1]
+    for i in range(1, n):
+        hf[i] = 0.5 * (h[i] + h[i - 1])
+    cut = 1.2 * _nan_min(hf)
+    thin = np.empty(n + 1)
+    count = 0
+    for i in range(n + 1):
+        if hf[i] <= cut:
+            thin[count] = Qf[i]
+            count += 1
+    Q = _pairwise_sum(thin, 0, count) / count
+    for i in range(n + 1):
+        dq = Q - Qf[i]
+        for k in range(nz):
+            Mf[i, k] += dq
+    Wf = np.empty((n, nz - 1))
+    for i in range(n):
+        acc = 0.0
+        for k in range(nz - 1):
+            acc += (Mf[i + 1, k] - Mf[i, k]) * wz[k]
+            Wf[i, k] = -acc / width[i]
+    return width, Mf, Wf, Q
+
+
+@nb.njit(cache=True, nogil=True)
+def _pairwise_sum(a, lo, n):  # pragma: no cover - numba
+    """numpy's pairwise summation of a[lo:lo + n] (``numpy.add.reduce`` of a contiguous float64 array), the same
+    result to the last bit: blocks of up to 128 by :func:`_block_sum`, larger ranges split in two (the first part
+    n/2 rounded down to a multiple of 8) and the two sums added; numpy's recursion on an explicit stack (a cached
+    numba kernel must not call itself)."""
+    los = np.empty(64, np.int64)
+    ns = np.empty(64, np.int64)
+    phase = np.zeros(64, np.int64)
+    lefts = np.empty(64)
+    top = 0
+    los[0], ns[0] = lo, n
+    ret = 0.0
+    descending = True
+    while True:
+        if descending:
+            size = ns[top]
+            if size <= 128:
+                ret = _block_sum(a, los[top], size)
+                top -= 1
+                descending = False
+            else:
+                half = size // 2
+                half -= half % 8
+                top += 1
+                los[top], ns[top], phase[top] = los[top - 1], half, 0
+            continue
+        if top < 0:
+            return ret
+        if phase[top] == 0:  # the first part is summed: on to the second
+            lefts[top] = ret
+            phase[top] = 1
+            size = ns[top]
+            half = size // 2
+            half -= half % 8
+            top += 1
+            los[top], ns[top], phase[top] = los[top - 1] + half, size - half, 0
+            descending = True
+        else:
+            ret = lefts[top] + ret
+            top -= 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _block_sum(a, lo, n):  # pragma: no cover - numba
+    """numpy's pairwise sum of at most 128 values a[lo:lo + n]: sequential below 8, else eight partial sums."""
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        b = lo + i
+        r0 += a[b]
+        r1 += a[b + 1]
+        r2 += a[b + 2]
+        r3 += a[b + 3]
+        r4 += a[b + 4]
+        r5 += a[b + 5]
+        r6 += a[b + 6]
+        r7 += a[b + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@nb.njit(cache=True, nogil=True)
+def fill_energy_band_fv(ab_t, rhs, scale, lin, src, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdiag, cp, k_oil,
+                        c_th, rho0, jae1, jae2, T0, dZ):  # pragma: no cover - numba
+    """Finite-volume energy rows, the rows divided by h (per unit volume, like the advective rows), equilibrated
+    (each row divided by its |diagonal|, the factor kept in ``scale``) and written in transposed LAPACK band storage
+    ``ab_t[c, kl + ku + r - c] = A[r, c] / |A[r, r]|`` (kl = ku = nz; :func:`tehl_solver.energy_linalg.band_lu_t`);
+    ``rhs`` unscaled. Wall rows: the local part of the moving heat source (the upstream part is set by the caller);
+    the linear part of the two wall heat fluxes goes into ``lin`` (shape (2, 6, n), as
+    :meth:`FVWalls.linear_part`) and their constant part into ``src`` (shape (2, n)): the same coefficients as
+    :class:`FVWalls`."""
     n, nz = rho.shape
     off = 2 * nz
     for i in range(n):
         hi = h[i]
-        cond = k_oil / (hi * dZ) ** 2
+        cond = k_oil / (hi * dZ)**2
         wx = cp / (width[i] * hi)
         for k in range(1, nz - 1):
             r = i * nz + k
@@ -73,21 +198,23 @@ def fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdi
             wn, ws = Wf[i, k] * cp / (hi * dZ), Wf[i, k - 1] * cp / (hi * dZ)
             comp = c_th * rho0 / rho[i, k] * u[i, k] * dpdx[i]
             diag = wx * (max(me, 0.0) - min(mw, 0.0)) + max(wn, 0.0) - min(ws, 0.0) + 2.0 * cond - comp
-            ab[off, r] = diag
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
             b = abs(tau[i, k] * gamma[i, k])
             east = wx * min(me, 0.0)
             west = -wx * max(mw, 0.0)
             if i < n - 1:
-                ab[off - nz, r + nz] = east
+                ab_t[r + nz, off - nz] = east * sc
             else:
                 b -= east * T0  # oil entering through the outlet boundary (reverse flow there) at T0
             if i > 0:
-                ab[off + nz, r - nz] = west
+                ab_t[r - nz, off + nz] = west * sc
             else:
                 b -= west * T0  # oil entering through the inlet boundary at T0
             rhs[r] = b
-            ab[off - 1, r + 1] = min(wn, 0.0) - cond  # (i, k + 1)
-            ab[off + 1, r - 1] = -max(ws, 0.0) - cond  # (i, k - 1)
+            ab_t[r + 1, off - 1] = (min(wn, 0.0) - cond) * sc  # (i, k + 1)
+            ab_t[r - 1, off + 1] = (-max(ws, 0.0) - cond) * sc  # (i, k - 1)
         # walls (seed Eq. 13): T_w - jae M_ii q_i = T0 + (upstream part), with q_i the heat flux into the solid
         # from the energy balance of the wall's half cell (FVWalls.fluxes); its local part sits in the band
         half = 0.5 * dZ
@@ -102,23 +229,34 @@ def fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, u, dpdx, tau, gamma, Mdi
             dq_w = -k_oil / (hi * dZ) + half * hi * comp - half * cp / width[i] * (max(me, 0.0) - min(mw, 0.0))
             dq_w -= cp * max(wf, 0.0)
             dq_n = k_oil / (hi * dZ) - cp * min(wf, 0.0)
-            ab[off, r] = 1.0 - g * dq_w
+            diag = 1.0 - g * dq_w
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
             if wall == 0:
-                ab[off - 1, r + 1] = -g * dq_n
+                ab_t[r + 1, off - 1] = -g * dq_n * sc
             else:
-                ab[off + 1, r - 1] = -g * dq_n
-            src = half * hi * abs(tau[i, kw] * gamma[i, kw])
+                ab_t[r - 1, off + 1] = -g * dq_n * sc
+            q0 = half * hi * abs(tau[i, kw] * gamma[i, kw])
             west = half * cp / width[i] * max(mw, 0.0)  # dq/dT(i-1)
             east = -half * cp / width[i] * min(me, 0.0)  # dq/dT(i+1)
+            lin[wall, 0, i] = dq_w
+            lin[wall, 1, i] = dq_n
             if i > 0:
-                ab[off + nz, r - nz] = -g * west
+                ab_t[r - nz, off + nz] = -g * west * sc
+                lin[wall, 3, i] = west
             else:
-                src += west * T0
+                q0 += west * T0
             if i < n - 1:
-                ab[off - nz, r + nz] = -g * east
+                ab_t[r + nz, off - nz] = -g * east * sc
+                lin[wall, 4, i] = east
             else:
-                src += east * T0
-            rhs[r] = g * src
+                q0 += east * T0
+            src[wall, i] = q0
+            rhs[r] = g * q0
+    for wall in range(2):
+        lin[wall, 5, 0] = 0 if wall == 0 else nz - 1
+        lin[wall, 5, 1] = lin[wall, 5, 2] = 1 if wall == 0 else nz - 2
 
 
 class FVWalls:

@@ -16,6 +16,13 @@ from .errors import ConvergenceError
 _RTOL = 1e-8
 
 
+@nb.njit(inline="always")
+def _u(i):  # pragma: no cover - numba
+    """An index known to be >= 0 as an unsigned integer: numba then indexes without the wrap-around of negative
+    indices (a select per access that keeps LLVM from vectorising the band loops)."""
+    return np.uint64(i)
+
+
 def equilibrate_rows(ab: np.ndarray, kl: int, ku: int) -> np.ndarray:
     """Scale every row of the band matrix ``ab`` (LAPACK storage, ``ab[kl + ku + r - c, c] = A[r, c]``) by
     1/|A[r, r]| in place; returns the row factors (multiply the right-hand side by them)."""
@@ -88,7 +95,8 @@ def band_lu(ab, kl, ku):  # pragma: no cover - numba
 def band_lu_t(ab_t, kl, ku):  # pragma: no cover - numba
     """:func:`band_lu` on the transposed storage ``ab_t = ab.T`` (C-contiguous, row c: column c of the band): the
     same operations in the same order (the same factors and pivots to the last bit), each column of the band read
-    from contiguous memory. The factors are left in ``ab_t`` for :func:`band_solve_t`."""
+    from contiguous memory. The factors are left in ``ab_t`` for :func:`band_solve_t`. The indices are unsigned
+    (``_u``): numba then drops the wrap-around of negative indices, and the inner loops vectorise."""
     n = ab_t.shape[0]
     kv = ku + kl
     piv = np.zeros(n, dtype=np.int64)
@@ -98,34 +106,39 @@ def band_lu_t(ab_t, kl, ku):  # pragma: no cover - numba
     ju = 0
     info = 0
     for j in range(n):
+        rowj = ab_t[_u(j)]
         if j + kv < n:
+            rowf = ab_t[_u(j + kv)]
             for i in range(kl):
-                ab_t[j + kv, i] = 0.0
+                rowf[_u(i)] = 0.0
         km = min(kl, n - j - 1)
         jp = 0
-        best = abs(ab_t[j, kv])
+        best = abs(rowj[_u(kv)])
         for i in range(1, km + 1):
-            v = abs(ab_t[j, kv + i])
+            v = abs(rowj[_u(kv + i)])
             if v > best:
                 best = v
                 jp = i
         piv[j] = jp + j
-        if ab_t[j, kv + jp] != 0.0:
+        if rowj[_u(kv + jp)] != 0.0:
             ju = max(ju, min(j + ku + jp, n - 1))
             if jp != 0:
                 for c in range(j, ju + 1):
-                    a = ab_t[c, kv + jp + j - c]
-                    ab_t[c, kv + jp + j - c] = ab_t[c, kv + j - c]
-                    ab_t[c, kv + j - c] = a
+                    rowc = ab_t[_u(c)]
+                    a = rowc[_u(kv + jp + j - c)]
+                    rowc[_u(kv + jp + j - c)] = rowc[_u(kv + j - c)]
+                    rowc[_u(kv + j - c)] = a
             if km > 0:
-                inv = 1.0 / ab_t[j, kv]
+                inv = 1.0 / rowj[_u(kv)]
                 for i in range(1, km + 1):
-                    ab_t[j, kv + i] *= inv
+                    rowj[_u(kv + i)] *= inv
                 for c in range(j + 1, ju + 1):
-                    f = ab_t[c, kv + j - c]
+                    rowc = ab_t[_u(c)]
+                    base = kv + j - c
+                    f = rowc[_u(base)]
                     if f != 0.0:
                         for i in range(1, km + 1):
-                            ab_t[c, kv + i + j - c] -= ab_t[j, kv + i] * f
+                            rowc[_u(base + i)] -= rowj[_u(kv + i)] * f
         elif info == 0:
             info = j + 1
     return piv, info
@@ -161,7 +174,8 @@ def band_solve(lu, kl, ku, piv, b):  # pragma: no cover - numba
 @nb.njit(cache=True, nogil=True)
 def band_solve_t(lu_t, kl, ku, piv, b):  # pragma: no cover - numba
     """:func:`band_solve` with the factors transposed (``lu_t = lu.T``, C-contiguous): the same operations in the
-    same order (the same solution to the last bit), each column of the factors read from contiguous memory."""
+    same order (the same solution to the last bit), each column of the factors read from contiguous memory, with
+    unsigned indices (:func:`band_lu_t`)."""
     n = b.size
     kd = kl + ku
     x = b.copy()
@@ -169,19 +183,22 @@ def band_solve_t(lu_t, kl, ku, piv, b):  # pragma: no cover - numba
         lm = min(kl, n - j - 1)
         p = piv[j]
         if p != j:
-            t = x[p]
-            x[p] = x[j]
-            x[j] = t
-        xj = x[j]
+            t = x[_u(p)]
+            x[_u(p)] = x[_u(j)]
+            x[_u(j)] = t
+        xj = x[_u(j)]
         if xj != 0.0:
+            row = lu_t[_u(j)]
             for i in range(1, lm + 1):
-                x[j + i] -= lu_t[j, kd + i] * xj
+                x[_u(j + i)] -= row[_u(kd + i)] * xj
     for j in range(n - 1, -1, -1):
-        xj = x[j] / lu_t[j, kd]
-        x[j] = xj
+        row = lu_t[_u(j)]
+        xj = x[_u(j)] / row[_u(kd)]
+        x[_u(j)] = xj
         if xj != 0.0:
+            off = kd - j
             for i in range(max(0, j - kd), j):
-                x[i] -= lu_t[j, kd + i - j] * xj
+                x[_u(i)] -= row[_u(off + i)] * xj
     return x
 
 
@@ -221,21 +238,54 @@ def wall_upstream(z, nz, lin, Moff, jae1, jae2):  # pragma: no cover - numba
             if i < n - 1:
                 qi += lin[w, 4, i] * z[(i + 1) * nz + kw]
             q[w, i] = qi
-    # both walls in one pass over the rows of M_up (the same sums in the same order, half the memory traffic)
-    for i in range(n):
+    # both walls in one pass over the rows of M_up (the same sums in the same order, half the memory traffic), four
+    # rows at a time: eight independent sums in flight instead of two (each still summed in the order j = 0, 1, ...)
+    q0, q1 = q[0], q[1]
+    i = 0
+    while i + 4 <= n:
+        r0, r1, r2, r3 = Moff[_u(i)], Moff[_u(i + 1)], Moff[_u(i + 2)], Moff[_u(i + 3)]
+        a0 = a1 = a2 = a3 = b0 = b1 = b2 = b3 = 0.0
+        for j in range(i):
+            uj = _u(j)
+            x, y = q0[uj], q1[uj]
+            m0, m1, m2, m3 = r0[uj], r1[uj], r2[uj], r3[uj]
+            a0 += m0 * x
+            b0 += m0 * y
+            a1 += m1 * x
+            b1 += m1 * y
+            a2 += m2 * x
+            b2 += m2 * y
+            a3 += m3 * x
+            b3 += m3 * y
+        for j in range(i, i + 3):  # the rest of rows i + 1 .. i + 3 (j < row), in order
+            uj = _u(j)
+            x, y = q0[uj], q1[uj]
+            if j < i + 1:
+                a1 += r1[uj] * x
+                b1 += r1[uj] * y
+            if j < i + 2:
+                a2 += r2[uj] * x
+                b2 += r2[uj] * y
+            a3 += r3[uj] * x
+            b3 += r3[uj] * y
+        out[i], out[i + 1], out[i + 2], out[i + 3] = jae1 * a0, jae1 * a1, jae1 * a2, jae1 * a3
+        out[n + i], out[n + i + 1], out[n + i + 2], out[n + i + 3] = jae2 * b0, jae2 * b1, jae2 * b2, jae2 * b3
+        i += 4
+    for r in range(i, n):
+        row = Moff[_u(r)]
         acc1 = 0.0
         acc2 = 0.0
-        for j in range(i):
-            m = Moff[i, j]
-            acc1 += m * q[0, j]
-            acc2 += m * q[1, j]
-        out[i] = jae1 * acc1
-        out[n + i] = jae2 * acc2
+        for j in range(r):
+            m = row[_u(j)]
+            acc1 += m * q0[_u(j)]
+            acc2 += m * q1[_u(j)]
+        out[r] = jae1 * acc1
+        out[n + r] = jae2 * acc2
     return out
 
 
 def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, *, krylov=True, sweeps=6,
-                          rtol=_RTOL, linear=None):
+                          rtol=_RTOL, linear=None, scale=None, constant=None):
     """Temperatures of shape (n, nz) [K] from the band rows ``ab``, ``rhs`` (wall rows: their local part) and the
     walls' upstream heat-source parts y_w = jae_w (M_up q_w(T)) added to the wall rows with T0.
 
@@ -250,11 +300,18 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     outer thermal loop far from its solution may take a looser one than the default (inexact inner solve).
     ``linear``: the linear part of ``wall_flux`` as coefficient arrays (:func:`wall_operator`'s ``lin``), with which
     the GMRES products run compiled (the same operator; without it they call ``wall_flux``).
+    ``scale``: ``ab`` is already equilibrated, by these row factors, and in transposed storage (``ab.T`` of the
+    above, as :func:`tehl_solver.energy_fv.fill_energy_band_fv` writes it; it is factorised in place).
+    ``constant``: with ``linear``, the constant part of the two wall fluxes (shape (2, n)), q_w(0); ``wall_flux``
+    is then needed only by the swept walls.
     """
     N = rhs.size
     nz = N // n
-    scale = equilibrate_rows(ab, kl, ku)
-    lu_t = np.ascontiguousarray(ab.T)  # row j: column j of the band (contiguous for the factorisation and solves)
+    if scale is None:
+        scale = equilibrate_rows(ab, kl, ku)
+        lu_t = np.ascontiguousarray(ab.T)  # row j: column j of the band (contiguous for the factorisation and solves)
+    else:
+        lu_t = ab
     piv, info = band_lu_t(lu_t, kl, ku)
     if info != 0:
         raise ConvergenceError(f"the energy equation's linear system is singular (LAPACK dgbtrf info {info})",
@@ -269,23 +326,20 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
         b[nz - 1 :: nz] += y[n:]
         return band_solve_t(lu_t, kl, ku, piv, b * scale).reshape(n, nz)
 
-    def upstream(T):
-        q1, q2 = wall_flux(T)
+    def flux_upstream(q1, q2):
         up = Moff @ np.column_stack((q1, q2))  # one product for both walls
         return np.concatenate((jae[0] * up[:, 0], jae[1] * up[:, 1]))
 
+    def upstream(T):
+        return flux_upstream(*wall_flux(T))
+
     if krylov:
-        fused = None
         if linear is not None:
-            Mc = np.ascontiguousarray(Moff)
-            j1, j2 = float(jae[0]), float(jae[1])
-            y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
-
-            def upstream(T):  # noqa: F811 - the same terms, compiled
-                return y_0 + wall_upstream(np.ascontiguousarray(T).ravel(), nz, linear, Mc, j1, j2)
-
-            fused = (lu_t, kl, ku, piv, scale, nz, linear, Mc, j1, j2)
-        return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol, fused)
+            # the constant part of the fluxes (sources of the wall half cells)
+            q_0 = np.array(wall_flux(np.zeros((n, nz))) if constant is None else constant, dtype=float)
+            fused = (lu_t, kl, ku, piv, scale, nz, linear, np.ascontiguousarray(Moff), float(jae[0]), float(jae[1]))
+            return _krylov_walls_fused(fused, base, q_0, T_prev, rtol, n, nz)
+        return _krylov_walls(solve_with, upstream, base, n, nz, T_prev, rtol)
     T = T_prev
     for _ in range(sweeps):
         T_new = solve_with(upstream(T), base)
@@ -296,7 +350,7 @@ def solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, jae, Moff, T0, T_prev, 
     return T
 
 
-def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: float, fused=None, restart: int = 30,
+def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: float, restart: int = 30,
                   cycles: int = 4):
     """Temperatures with the walls' upstream parts y solved exactly from y = K y + y_b, K y = up(A^-1 S y) - up(0),
     by restarted GMRES (:func:`gmres`'s algorithm) started from y = up(T_prev), y_b = up(A^-1 b).
@@ -304,8 +358,7 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
     The temperatures are affine in y, T = T_b + A^-1 S y, so the band solves A^-1 S v of the Krylov vectors and
     their operator products are kept and combined with the GMRES coefficients: T and the true residual
     y_b - (I - K) y come out of the same combinations as y, without two more band solves and one more product.
-    ``fused``, if given, holds the arguments of :func:`wall_operator` (all but ``v``): the products are then compiled
-    and the whole restarted GMRES runs in one compiled call (:func:`_gmres_fused`, the same algorithm).
+    With compiled products the whole solve runs in one compiled call instead (:func:`_krylov_walls_fused`).
     Raises ConvergenceError when the relative residual stays above max(1e-6, 100 rtol)."""
     N = n * nz
     zero = np.zeros(N)
@@ -321,9 +374,6 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
         return z.ravel(), v - (upstream(z) - y_0)
 
     y = upstream(T_prev)  # the starting wall parts: those of the previous temperatures
-    if fused is not None:
-        y, z_y, a_y, products[0] = _gmres_fused(*fused, y, y_b, bnorm, rtol, restart, cycles)
-        return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
     y_0 = upstream(np.zeros((n, nz)))  # the constant part of the fluxes (sources of the wall half cells)
     z_y, a_y = apply(y)
     rel = math.inf
@@ -365,6 +415,55 @@ def _krylov_walls(solve_with, upstream, base, n: int, nz: int, T_prev, rtol: flo
         z_y = z_y + Zs[:k].T @ c
         a_y = a_y + AV[:k].T @ c
     return _checked_walls(T_b, y, z_y, a_y, y_b, bnorm, rtol, products[0], n, nz)
+
+
+def _krylov_walls_fused(fused, base, q_0, T_prev, rtol: float, n: int, nz: int, restart: int = 30, cycles: int = 4):
+    """:func:`_krylov_walls` with compiled products (``fused``: the arguments of :func:`wall_operator` but ``v``;
+    q_0: the constant part of the two wall fluxes, shape (2, n)), the whole solve in one compiled call
+    (:func:`_krylov_kernel`: the same operations); ConvergenceError as there."""
+    T_start = np.ascontiguousarray(T_prev, dtype=float).ravel()
+    T, rel, finite, products = _krylov_kernel(*fused, base, q_0, T_start, rtol, restart, cycles)
+    if not (rel <= max(1e-6, 100.0 * rtol) and finite):
+        raise ConvergenceError(f"GMRES of the energy equation's wall coupling did not converge (relative "
+                               f"residual {rel:.3g} after {products} operator products)", residual=float(rel),
+                               iterations=products)
+    return T.reshape(n, nz)
+
+
+@nb.njit(cache=True, nogil=True)
+def _krylov_kernel(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, base, q_0, T_prev, rtol, restart,
+                   cycles):  # pragma: no cover - numba
+    """The fused path of :func:`_krylov_walls` in one call: y_0 = jae M_up q_0 (the constant part of the fluxes),
+    T_b = A^-1 S b, y_b = y_0 + K-part of T_b, the start y = y_0 + K-part of ``T_prev``, :func:`_gmres_fused`,
+    then T = T_b + A^-1 S y and the true relative residual. Returns ``(T, rel, finite, products)`` (T flat;
+    ``finite``: whether y is)."""
+    n = lin.shape[2]
+    Q = np.empty((n, 2))
+    Q[:, 0] = q_0[0]
+    Q[:, 1] = q_0[1]
+    up = np.dot(Moff, Q)  # one product for both walls (BLAS, as numpy's)
+    y_0 = np.empty(2 * n)
+    for i in range(n):
+        y_0[i] = jae1 * up[i, 0]
+        y_0[n + i] = jae2 * up[i, 1]
+    b = base.copy()
+    for i in range(n):  # the wall rows of solve_with(0, base)
+        b[i * nz] += 0.0
+        b[i * nz + nz - 1] += 0.0
+    T_b = band_solve_t(lu_t, kl, ku, piv, b * scale)
+    y_b = y_0 + wall_upstream(T_b, nz, lin, Moff, jae1, jae2)
+    bnorm = math.sqrt(np.dot(y_b, y_b))
+    if bnorm == 0.0:
+        bnorm = 1.0
+    y = y_0 + wall_upstream(T_prev, nz, lin, Moff, jae1, jae2)
+    y, z_y, a_y, products = _gmres_fused(lu_t, kl, ku, piv, scale, nz, lin, Moff, jae1, jae2, y, y_b, bnorm, rtol,
+                                         restart, cycles)
+    r = y_b - a_y
+    rel = math.sqrt(np.dot(r, r)) / bnorm
+    finite = True
+    for v in y:
+        finite = finite and math.isfinite(v)
+    return T_b + z_y, rel, finite, products
 
 
 def _checked_walls(T_b, y, z_y, a_y, y_b, bnorm: float, rtol: float, products: int, n: int, nz: int):

@@ -29,9 +29,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .energy_fv import FVWalls, cell_widths, face_fluxes, fill_energy_band_fv
+from .energy_fv import FVWalls, fill_energy_band_fv, fv_fluxes
 from .energy_linalg import solve_band_with_walls
-from .rheology import dowson_higginson, roelands
+from .properties import ROELANDS_P_R
+from .rheology import DH_A, DH_B, dowson_higginson, roelands, roelands_temperature_factor
 
 
 @dataclass
@@ -53,6 +54,34 @@ def layer_weights(nz: int) -> tuple[np.ndarray, np.ndarray]:
     Z.setflags(write=False)
     wz.setflags(write=False)
     return Z, wz
+
+
+@lru_cache(maxsize=8)
+def _gradient_weights(key: bytes):
+    """The weights of :func:`gradient` for the nodes whose float64 bytes are ``key`` (cached: a thermal solve takes
+    the gradients of many fields on the same nodes)."""
+    dx = np.diff(np.frombuffer(key))
+    dx1, dx2 = dx[0:-1], dx[1:]
+    weights = (-(dx2) / (dx1 * (dx1 + dx2)), (dx2 - dx1) / (dx1 * dx2), dx1 / (dx2 * (dx1 + dx2)))
+    for w in weights:
+        w.setflags(write=False)
+    return weights, float(dx[0]), float(dx[-1]), bool((dx == dx[0]).all())
+
+
+def gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``numpy.gradient(f, x, axis=0)`` on non-uniform nodes ``x`` (second-order differences inside, first-order at
+    the ends): the same arithmetic, element by element the same result, with the weights of ``x`` computed once
+    (numpy sets them up anew on every call, which costs several times the arithmetic on a few hundred nodes)."""
+    (a, b, c), dx_0, dx_n, uniform = _gradient_weights(np.ascontiguousarray(x, dtype=float).tobytes())
+    if uniform:
+        return np.gradient(f, x, axis=0)
+    if f.ndim == 2:
+        a, b, c = a[:, None], b[:, None], c[:, None]
+    out = np.empty_like(f, dtype=float)
+    out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    out[0] = (f[1] - f[0]) / dx_0
+    out[-1] = (f[-1] - f[-2]) / dx_n
+    return out
 
 
 def _cumtrapz(f: np.ndarray, dZ: float) -> np.ndarray:
@@ -93,6 +122,9 @@ def _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz):  # pragma: no c
     viscosity and no p' term."""
     n, nz = eta.shape
     out = np.empty(n)
+    phz = np.empty(nz)  # per node: p' h Z_k, wz_k / eta_k and tau0 wz_k / eta_k (the same values every Newton step)
+    inv_k = np.empty(nz)
+    tinv_k = np.empty(nz)
     for i in range(n):
         hi_ = h[i]
         f0 = 0.0
@@ -113,14 +145,17 @@ def _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz):  # pragma: no c
         scale = hi_ * tau0 * f0
         target = math.asinh(u_slide / scale)
         t = min(max(tau0 * target - 0.5 * ph, lo), hi)
+        for k in range(nz):
+            phz[k] = ph * Z[k]
+            inv_k[k] = wz[k] / eta[i, k]
+            tinv_k[k] = tau0 * inv_k[k]
         for _ in range(60):
             G = 0.0
             dG = 0.0
             for k in range(nz):
-                arg = min(max((t + ph * Z[k]) / tau0, -700.0), 700.0)
-                inv = wz[k] / eta[i, k]
-                G += tau0 * inv * math.sinh(arg)
-                dG += inv * math.cosh(arg)
+                arg = min(max((t + phz[k]) / tau0, -700.0), 700.0)
+                G += tinv_k[k] * math.sinh(arg)
+                dG += inv_k[k] * math.cosh(arg)
             G *= hi_
             dG *= hi_
             q = G / scale
@@ -141,20 +176,51 @@ def _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz):  # pragma: no c
 
 
 def flow_field(dpdx, h, eta, u1: float, u2: float, tau0: float, rheology: str, Z, wz) -> FlowField:
-    """Shear stress, shear rate, velocity and effective viscosity across the film at every node."""
-    tau1 = wall_stress(dpdx, h, eta, u2 - u1, tau0, rheology, Z, wz)
-    tau = tau1[:, None] + (dpdx * h)[:, None] * Z[None, :]
-    if rheology == "newtonian":
-        gamma = tau / eta
-        eta_eff = eta.copy()
-    else:
-        arg = np.clip(tau / tau0, -700.0, 700.0)
-        gamma = (tau0 / eta) * np.sinh(arg)
-        small = np.abs(arg) < 1e-8
-        eta_eff = np.where(small, eta, tau / np.where(small, 1.0, gamma))
-    dZ = Z[1] - Z[0]
-    u = u1 + h[:, None] * _cumtrapz(gamma, dZ)
+    """Shear stress, shear rate, velocity and effective viscosity across the film at every node (one compiled pass:
+    :func:`wall_stress`, then the layers)."""
+    tau, gamma, u, eta_eff = _flow_layers(
+        np.ascontiguousarray(dpdx, dtype=float), np.ascontiguousarray(h, dtype=float),
+        np.ascontiguousarray(eta, dtype=float), float(u1), float(u2 - u1), float(tau0), rheology == "newtonian",
+        np.ascontiguousarray(Z, dtype=float), np.ascontiguousarray(wz, dtype=float))
     return FlowField(tau=tau, gamma=gamma, u=u, eta_eff=eta_eff)
+
+
+@nb.njit(cache=True, nogil=True)
+def _flow_layers(dpdx, h, eta, u1, u_slide, tau0, newtonian, Z, wz):  # pragma: no cover - numba
+    """:func:`flow_field`'s arrays: the wall stress tau_1 (:func:`_wall_stress`), tau = tau_1 + p' h Z, the shear rate
+    tau/eta (Newtonian) or (tau0/eta) sinh(tau/tau0) (Eyring, the argument clipped to +-700), eta* = tau/gamma
+    (eta where |tau/tau0| < 1e-8) and u = u1 + h int_0^Z gamma dZ' (cumulative trapezoid rule)."""
+    tau1 = _wall_stress(dpdx, h, eta, u_slide, tau0, newtonian, Z, wz)
+    n, nz = eta.shape
+    tau = np.empty((n, nz))
+    gamma = np.empty((n, nz))
+    u = np.empty((n, nz))
+    eta_eff = np.empty((n, nz))
+    dZ = Z[1] - Z[0]
+    for i in range(n):
+        ph = dpdx[i] * h[i]
+        for k in range(nz):
+            t = tau1[i] + ph * Z[k]
+            e = eta[i, k]
+            tau[i, k] = t
+            if newtonian:
+                gamma[i, k] = t / e
+                eta_eff[i, k] = e
+                continue
+            arg = t / tau0
+            if arg < -700.0:
+                arg = -700.0
+            elif arg > 700.0:
+                arg = 700.0
+            g = (tau0 / e) * math.sinh(arg)
+            gamma[i, k] = g
+            eta_eff[i, k] = e if abs(arg) < 1e-8 else t / g
+        u[i, 0] = u1 + h[i] * 0.0
+        acc = 0.0
+        for k in range(1, nz):
+            acc += 0.5 * (gamma[i, k] + gamma[i, k - 1])
+            u[i, k] = u1 + h[i] * (acc * dZ)
+    return tau, gamma, u, eta_eff
 
 
 def reynolds_coefficients(rho, eta_eff, u1: float, u2: float, Z, wz):
@@ -250,7 +316,7 @@ def solve_energy(
         )
     # transformed cross-film mass flux from continuity: d(h rho u)/dx + d(rho W)/dZ = 0
     mflux = h[:, None] * rho * flow.u
-    dm = np.gradient(mflux, x, axis=0)
+    dm = gradient(mflux, x)
     rhoW = -_cumtrapz(dm, dZ)
     rhoW -= Z[None, :] * rhoW[:, -1:]  # close the balance at Z = 1 (discretisation error)
     if not exact_walls:
@@ -361,13 +427,13 @@ def _sparse_wall_rows(rows, cols, vals, rhs, M, h, prm, n: int, nz: int, dZ: flo
 
 
 @nb.njit(cache=True, nogil=True)
-def _fill_energy_band(ab, rhs, x, h, u, rho, rhoW, dpdx, tau, gamma, Mdiag, cp, k_oil, c_th, rho0, jae1, jae2,
-                      T0, dZ):  # pragma: no cover - numba
-    """Energy rows in LAPACK band storage ``ab[kl + ku + r - c, c] = A[r, c]`` (kl = ku = nz) and their
-    right-hand side (walls: set later by the sweeps); the same rows as the sparse assembly of
+def _fill_energy_band(ab_t, rhs, scale, x, h, u, rho, rhoW, dpdx, tau, gamma, Mdiag, cp, k_oil, c_th, rho0, jae1,
+                      jae2, T0, dZ):  # pragma: no cover - numba
+    """Advective energy rows, equilibrated (each row divided by its |diagonal|, the factor kept in ``scale``) in
+    transposed LAPACK band storage ``ab_t[c, kl + ku + r - c] = A[r, c] / |A[r, r]|`` (kl = ku = nz), and their
+    right-hand side, unscaled (walls: set later by the sweeps); the same rows as the sparse assembly of
     :func:`solve_energy`."""
     n, nz = rho.shape
-    N = n * nz
     off = 2 * nz  # kl + ku
     for i in range(n):
         hd = h[i] * dZ
@@ -384,30 +450,32 @@ def _fill_energy_band(ab, rhs, x, h, u, rho, rhoW, dpdx, tau, gamma, Mdiag, cp, 
             diag = a_b + a_f + abs(wv) + 2.0 * cond - comp
             inflow = fwd and i == 0
             if inflow:  # oil enters at T0: unit row
-                ab[off, r] = 1.0
+                scale[r] = 1.0
+                ab_t[r, off] = 1.0
                 rhs[r] = T0
                 continue
-            ab[off, r] = diag
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
             rhs[r] = abs(tau[i, k] * gamma[i, k])
             if i > 0:  # (i - 1, k): r - c = nz
-                ab[off + nz, r - nz] = -a_b
+                ab_t[r - nz, off + nz] = -a_b * sc
             if i < n - 1:  # (i + 1, k): r - c = -nz
-                ab[off - nz, r + nz] = -a_f
-            ab[off + 1, r - 1] = (-(wv if wv >= 0.0 else 0.0)) - cond  # (i, k - 1)
-            ab[off - 1, r + 1] = (0.0 if wv >= 0.0 else wv) - cond  # (i, k + 1)
+                ab_t[r + nz, off - nz] = -a_f * sc
+            ab_t[r - 1, off + 1] = ((-(wv if wv >= 0.0 else 0.0)) - cond) * sc  # (i, k - 1)
+            ab_t[r + 1, off - 1] = ((0.0 if wv >= 0.0 else wv) - cond) * sc  # (i, k + 1)
         # walls (seed Eq. 13), local part of the heat-source integral: T_w + c M_ii (3 T_w - 4 T_1 + T_2)
         coef = k_oil / (2.0 * dZ * h[i])
-        g1 = jae1 * Mdiag[i] * coef
-        r = i * nz
-        ab[off, r] = 1.0 + 3.0 * g1
-        ab[off - 1, r + 1] = -4.0 * g1
-        ab[off - 2, r + 2] = g1
-        g2 = jae2 * Mdiag[i] * coef
-        r = i * nz + nz - 1
-        ab[off, r] = 1.0 + 3.0 * g2
-        ab[off + 1, r - 1] = -4.0 * g2
-        ab[off + 2, r - 2] = g2
-    return N
+        for wall in range(2):
+            g = (jae1 if wall == 0 else jae2) * Mdiag[i] * coef
+            r = i * nz if wall == 0 else i * nz + nz - 1
+            step = 1 if wall == 0 else -1  # towards the oil
+            diag = 1.0 + 3.0 * g
+            sc = 1.0 / abs(diag)
+            scale[r] = sc
+            ab_t[r, off] = diag * sc
+            ab_t[r + step, off - step] = -4.0 * g * sc
+            ab_t[r + 2 * step, off - 2 * step] = g * sc
 
 
 def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps, M_upstream, walls_krylov=True,
@@ -420,36 +488,42 @@ def _solve_energy_banded(x, M, h, dpdx, rho, rhoW, flow, prm, Z, T_prev, sweeps,
     N = n * nz
     dZ = float(Z[1] - Z[0])
     kl = ku = nz
-    ab = np.zeros((2 * kl + ku + 1, N))
     rhs = np.zeros(N)
     consts = (float(prm.cp), float(prm.k_oil), float(prm.c_th), float(prm.rho0), float(prm.jaeger1),
               float(prm.jaeger2), float(prm.T0), dZ)
     Mdiag = np.ascontiguousarray(np.diagonal(M))
+    Moff = np.tril(M, -1) if M_upstream is None else M_upstream
+    jae = (prm.jaeger1, prm.jaeger2)
     if rhoW is None:  # conservative finite volumes (rho W from the discrete continuity of every cell)
         _, wz = layer_weights(nz)
-        width = cell_widths(x)
-        Mf, Wf, _ = face_fluxes(h, rho, flow.u, wz, width)
-        fill_energy_band_fv(ab, rhs, width, h, Mf, Wf, rho, flow.u, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
-        comp = prm.c_th * prm.rho0 / rho * flow.u * dpdx[:, None]
-        fv = FVWalls(width, h, Mf, Wf, np.abs(flow.tau * flow.gamma), comp, prm.cp, prm.k_oil, dZ, prm.T0)
-        wall_flux = fv.fluxes
-        linear = fv.linear_part()
-    else:
-        _fill_energy_band(ab, rhs, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
-        coef = prm.k_oil / (2.0 * dZ * h)
+        width, Mf, Wf, _ = fv_fluxes(x, h, rho, flow.u, wz)  # cell_widths and face_fluxes in one compiled pass
+        # equilibrated rows in transposed band storage, the walls' flux coefficients beside them (one pass)
+        ab_t = np.zeros((N, 2 * kl + ku + 1))
+        scale, linear, src = np.empty(N), np.zeros((2, 6, n)), np.empty((2, n))
+        fill_energy_band_fv(ab_t, rhs, scale, linear, src, width, h, Mf, Wf, rho, flow.u, dpdx, flow.tau, flow.gamma,
+                            Mdiag, *consts)
+        wall_flux = None
+        if not walls_krylov:  # the swept walls evaluate the fluxes of whole temperature fields
+            comp = prm.c_th * prm.rho0 / rho * flow.u * dpdx[:, None]
+            wall_flux = FVWalls(width, h, Mf, Wf, np.abs(flow.tau * flow.gamma), comp, prm.cp, prm.k_oil, dZ,
+                                prm.T0).fluxes
+        return solve_band_with_walls(ab_t, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
+                                     sweeps=sweeps, rtol=rtol, linear=linear, scale=scale, constant=src)
+    ab_t = np.zeros((N, 2 * kl + ku + 1))
+    scale = np.empty(N)
+    _fill_energy_band(ab_t, rhs, scale, x, h, flow.u, rho, rhoW, dpdx, flow.tau, flow.gamma, Mdiag, *consts)
+    coef = prm.k_oil / (2.0 * dZ * h)
 
-        def wall_flux(T):
-            return (coef * (-3.0 * T[:, 0] + 4.0 * T[:, 1] - T[:, 2]),
-                    coef * (-3.0 * T[:, -1] + 4.0 * T[:, -2] - T[:, -3]))
+    def wall_flux(T):
+        return (coef * (-3.0 * T[:, 0] + 4.0 * T[:, 1] - T[:, 2]),
+                coef * (-3.0 * T[:, -1] + 4.0 * T[:, -2] - T[:, -3]))
 
-        linear = np.zeros((2, 6, n))  # the same one-sided differences as coefficients
-        for wall, layers in enumerate(((0, 1, 2), (nz - 1, nz - 2, nz - 3))):
-            linear[wall, 0], linear[wall, 1], linear[wall, 2] = -3.0 * coef, 4.0 * coef, -coef
-            linear[wall, 5, :3] = layers
-
-    Moff = np.tril(M, -1) if M_upstream is None else M_upstream
-    return solve_band_with_walls(ab, rhs, kl, ku, n, wall_flux, (prm.jaeger1, prm.jaeger2), Moff, prm.T0, T_prev,
-                                 krylov=walls_krylov, sweeps=sweeps, rtol=rtol, linear=linear)
+    linear = np.zeros((2, 6, n))  # the same one-sided differences as coefficients
+    for wall, layers in enumerate(((0, 1, 2), (nz - 1, nz - 2, nz - 3))):
+        linear[wall, 0], linear[wall, 1], linear[wall, 2] = -3.0 * coef, 4.0 * coef, -coef
+        linear[wall, 5, :3] = layers
+    return solve_band_with_walls(ab_t, rhs, kl, ku, n, wall_flux, jae, Moff, prm.T0, T_prev, krylov=walls_krylov,
+                                 sweeps=sweeps, rtol=rtol, linear=linear, scale=scale)
 
 
 @lru_cache(maxsize=8)
@@ -462,10 +536,45 @@ def _tril(n: int):
 
 def layer_properties(p, T, lub, temperature_factor=None):
     """Viscosity, d ln(eta)/dp, density and d ln(rho)/dp in each layer for pressures ``p`` (n,) [Pa]
-    (``temperature_factor``: the Roelands temperature part of ``T``, if already at hand)."""
-    eta, dln_eta = roelands(p[:, None], T, lub, temperature_factor)
-    rho_r, drho = dowson_higginson(p[:, None], T, lub)
-    return eta, dln_eta, rho_r * lub.density, drho / rho_r
+    (``temperature_factor``: the Roelands temperature part of ``T``, if already at hand): the arithmetic of
+    :func:`tehl_solver.rheology.roelands` and :func:`tehl_solver.rheology.dowson_higginson`, in one compiled pass
+    for the thermal solve's shapes (p of shape (n,), T of shape (n, nz))."""
+    p = np.asarray(p)
+    T = np.asarray(T)
+    if p.ndim != 1 or T.ndim != 2 or p.dtype != np.float64 or T.dtype != np.float64:
+        eta, dln_eta = roelands(p[:, None], T, lub, temperature_factor)
+        rho_r, drho = dowson_higginson(p[:, None], T, lub)
+        return eta, dln_eta, rho_r * lub.density, drho / rho_r
+    tf = roelands_temperature_factor(T, lub) if temperature_factor is None else temperature_factor
+    return _layer_properties(np.ascontiguousarray(p), np.ascontiguousarray(T), np.ascontiguousarray(tf, dtype=float),
+                             float(lub.viscosity), float(lub.roelands_a), float(lub.roelands_z), float(lub.density),
+                             float(lub.thermal_expansion), float(lub.reference_temperature))
+
+
+@nb.njit(cache=True, nogil=True)
+def _layer_properties(p, T, tf, eta0, a, z, rho0, c_th, T_ref):  # pragma: no cover - numba
+    """:func:`layer_properties` node by node (seed Eqs. 9 and 10), the same expressions as the numpy ones."""
+    n, nz = T.shape
+    eta = np.empty((n, nz))
+    dln = np.empty((n, nz))
+    rho = np.empty((n, nz))
+    dlr = np.empty((n, nz))
+    az = a * z
+    for i in range(n):
+        pi = p[i] if (p[i] >= 0.0 or p[i] != p[i]) else 0.0
+        base = 1.0 + pi / ROELANDS_P_R
+        pz = base**z
+        q = 1.0 + DH_B * pi
+        dh = DH_A * pi / q
+        drho = DH_A / (q * q)
+        for k in range(nz):
+            t = tf[i, k]
+            eta[i, k] = eta0 * math.exp(a * (pz * t - 1.0))
+            dln[i, k] = az * pz / base / ROELANDS_P_R * t
+            rr = 1.0 + dh - c_th * (T[i, k] - T_ref)
+            rho[i, k] = rr * rho0
+            dlr[i, k] = drho / rr
+    return eta, dln, rho, dlr
 
 
 def surface_coefficient(solid, speed: float, b: float) -> float:
