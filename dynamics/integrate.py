@@ -72,6 +72,9 @@ MAX_PAIRS = 4
 # columns of the per-mesh load counters of the lubricated tables (pair-steps of the recorded window)
 L_INSIDE, L_BELOW, L_ABOVE, L_ENTERING = range(4)
 LOAD_COLUMNS = ("inside", "below", "above", "entering")
+# rows of the float scratch of the lubricated passes (_Compiled.sf)
+S_A, S_P, S_DH, S_Y, S_EH, S_T, S_R, S_K, S_CF, S_X, S_MU, S_DD = range(12)
+N_SCRATCH = 12
 BOUND = 1e-2  # [m] any displacement beyond this is taken as numerical instability
 # fast-math without the no-NaN / no-Inf assumptions, so that the instability check stays valid
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -148,6 +151,11 @@ class _Compiled(NamedTuple):
     fexp: np.ndarray  #: per mesh exp(dlw / 2), 1 / w0 [m/N], 1 / dlw, c_m / k_ref [s], last load [N/m] (_node_forces)
     newton: bool  #: the lubricated pairs' reference Newton solve (:func:`_lubricated_pair`) instead of the read
     series: bool = False  #: the read with the cell's root by its series (:func:`_cell_series`, ``"series"``)
+    #: scratch of the lubricated pairs' three passes in :func:`_rhs` (:func:`_walk_pair`), rows ``S_*`` by slot
+    #: m * MAX_PAIRS + j, (N_SCRATCH, nm * MAX_PAIRS); and their cells, rows x node, load cell, kind
+    #: (0 no contact, 1 load position fixed, 2 the cell's root), flank, (4, nm * MAX_PAIRS)
+    sf: np.ndarray | None = None
+    si: np.ndarray | None = None
 
 
 class InstabilityError(RuntimeError):
@@ -351,6 +359,19 @@ def _film_at(film, tm, i, i1, f, n, g, nw, col):
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _exp_near(u):
+    """exp(u) [-] without a library call (so that a loop of them vectorises): the Taylor polynomial of degree 13 of
+    exp(u / 4), squared twice; within 7e-16 of exp(u) for |u| <= 0.2, 5e-15 for |u| <= 2 (against 40-digit values,
+    mpmath)."""
+    v = 0.25 * u
+    r = 1.0 + v * (1.0 + v * (1.0 / 2 + v * (1.0 / 6 + v * (1.0 / 24 + v * (1.0 / 120 + v * (1.0 / 720 + v * (
+        1.0 / 5040 + v * (1.0 / 40320 + v * (1.0 / 362880 + v * (1.0 / 3628800 + v * (1.0 / 39916800 + v * (
+            1.0 / 479001600 + v * (1.0 / 6227020800)))))))))))))
+    r = r * r
+    return r * r
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _cell_root(a, p, dh, y, e_half):
     """Root t in [0, 1] of phi(t) = a exp(y t) - p - dh t, given phi(0) <= 0 < phi(1) [-].
 
@@ -365,7 +386,7 @@ def _cell_root(a, p, dh, y, e_half):
     qc = a - p
     den = qb + math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))
     t = -2.0 * qc / den if den > 0.0 else 0.0
-    ex = a * math.exp(y * t)
+    ex = a * e_half * _exp_near(y * t - 0.5 * y)
     g = ex - p - dh * t
     g1 = y * ex - dh
     den = 2.0 * g1 * g1 - g * y * y * ex
@@ -395,6 +416,76 @@ def _cell_series(a, p, dh, y):
     c6 = -e * (15120.0 * e2 * e2 - 10080.0 * e2 * e * y + 1960.0 * e2 * y2 - 112.0 * e * y2 * y + y2 * y2) / 360.0
     t = z * (1.0 + z * (-e + z * (c3 + z * (c4 + z * (c5 + z * c6)))))
     return min(max(t, 0.0), 1.0)
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, c_back, n):
+    """The first pass of a lubricated pair in :func:`_rhs`: :func:`_film_solve`'s flank and walk from cell ``n``,
+    its cell's equation a exp(y t) = p + dh t left in the scratch (``sf`` rows ``S_A, S_P, S_DH``, ``si`` rows
+    x node, load cell, kind, flank at ``slot``) for the roots of all pairs in one loop; kind 0: no contact, 1: the
+    load position is fixed (lighter than the first node: t = 0, heavier than the last: t = 1 in the last cell,
+    ``S_T``), 2: the cell's root. The same arithmetic as :func:`_film_solve`."""
+    si[0, slot] = i
+    h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
+    flank = 1
+    c0 = c_drive
+    if c0 + h_n <= 0.0:
+        flank = -1
+        c0 = c_back
+        if c0 + h_n <= 0.0:
+            si[2, slot] = 0
+            return
+    si[3, slot] = flank
+    kinv = 1.0 / k
+    top = nw - 1
+    if 0 < n < top - 1:  # the walk's usual end, a cell below, this one or one above, without branches
+        b0 = int(fnode[m, n] * kinv - (film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f) <= c0)
+        b1 = int(fnode[m, n + 1] * kinv - (film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f) <= c0)
+        b2 = int(fnode[m, n + 2] * kinv - (film[tm, i, n + 2, 0] * (1 - f) + film[tm, i1, n + 2, 0] * f) <= c0)
+        bm = int(fnode[m, n - 1] * kinv - (film[tm, i, n - 1, 0] * (1 - f) + film[tm, i1, n - 1, 0] * f) <= c0)
+        if ((b0 & (1 - (b1 & b2))) | (bm & (1 - b0))) != 0:
+            n += b0 + (b0 & b1) - 1
+            h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
+            h_up = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
+            si[1, slot], si[2, slot] = n, 2
+            sf[S_A, slot], sf[S_P, slot], sf[S_DH, slot] = fnode[m, n] * kinv, c0 + h_n, h_up - h_n
+            return
+    if n > 0:
+        h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
+    while n > 0 and fnode[m, n] * kinv - h_n > c0:
+        n -= 1
+        h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
+    if fnode[m, n] * kinv - h_n > c0:  # lighter than the first node: the film of w_0
+        si[1, slot], si[2, slot] = 0, 1
+        sf[S_P, slot], sf[S_DH, slot], sf[S_T, slot] = c0 + h_n, 0.0, 0.0
+        return
+    h_up = h_n
+    while n < top:
+        h_up = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
+        if fnode[m, n + 1] * kinv - h_up > c0:
+            break
+        n += 1
+        h_n = h_up
+    if n == top:  # heavier than the last node: the film of the heaviest load
+        si[1, slot], si[2, slot] = max(top - 1, 0), 1
+        sf[S_P, slot], sf[S_DH, slot], sf[S_T, slot] = c0 + h_n, 0.0, 1.0 if top > 0 else 0.0
+        return
+    si[1, slot], si[2, slot] = n, 2
+    sf[S_A, slot], sf[S_P, slot], sf[S_DH, slot] = fnode[m, n] * kinv, c0 + h_n, h_up - h_n
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _cell_roots(sf, count, series):
+    """The second pass: the cell roots of slots 0..count-1 of the scratch (:func:`_walk_pair`) in one loop
+    without branches, so that the roots of different pairs overlap (each alone waits on its square root,
+    exponential and divisions); empty and fixed slots hold finite inputs and are not read."""
+    if series:
+        for r in range(count):
+            sf[S_R, r] = _cell_series(sf[S_A, r], sf[S_P, r], sf[S_DH, r], sf[S_Y, r])
+    else:
+        for r in range(count):
+            sf[S_R, r] = _cell_root(sf[S_A, r], sf[S_P, r], sf[S_DH, r], sf[S_Y, r], sf[S_EH, r])
+
 
 
 @nb.njit(cache=True, fastmath=_FAST)
@@ -487,6 +578,80 @@ def _mesh_deflection(m, t, q, v, hidx, hval, nh, doff):
     return d, dd
 
 
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell):
+    """The first pass of :func:`_rhs` over the pairs of lubricated mesh m (the read) at mesh phase ph, deflection
+    d [m] and rate dd [m/s]: each pair's tooth stiffness, profile modification and x cell, and its walk
+    (:func:`_walk_pair`) into the scratch ``s_.sf``, ``s_.si``; a pair past the path of contact gets no load."""
+    prm, ktab, rtab, mutab, wgrid, fexp = s_.prm, s_.ktab, s_.rtab, s_.mutab, s_.wgrid, s_.fexp
+    sf, si = s_.sf, s_.si
+    nx = ktab.shape[1]
+    hb, x0, dx = prm[m, P_HB], prm[m, P_X0], prm[m, P_DX]
+    tm, nw = s_.fmap[m], int(wgrid[m, 2])
+    for j in range(int(prm[m, P_NPAIR])):
+        slot = m * MAX_PAIRS + j
+        s = (ph + j) * prm[m, P_PITCH]
+        if s > prm[m, P_LEN]:
+            wnew[m, j] = 0.0
+            si[2, slot] = 0
+            continue
+        x = prm[m, P_XS] + s
+        k = _interp(ktab, m, x, x0, dx, nx)
+        e = _interp(rtab, m, x, x0, dx, nx)
+        ci, ci1, cf = _cell(x, x0, dx, nx)
+        if wcell is not None:
+            n0 = wcell[m, j]
+        else:
+            n0 = _start_cell(wstate[m, j], wgrid[m, 0], fexp, m, nw - 1)
+        _walk_pair(sf, si, slot, s_.film, s_.fh0, s_.fnode, tm, m, ci, ci1, cf, nw, k, d - hb - e, -d - hb - e, n0)
+        sf[S_K, slot], sf[S_CF, slot], sf[S_X, slot] = k, cf, x
+        sf[S_MU, slot], sf[S_DD, slot] = _interp(mutab, m, x, x0, dx, nx), dd
+        sf[S_Y, slot], sf[S_EH, slot] = wgrid[m, 1], fexp[m, 0]
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
+    """The third pass of :func:`_rhs` over the lubricated meshes (the read): each pair's spring force at its cell's
+    root (:func:`_walk_pair`, :func:`_cell_roots`), its film reads, contact force and friction; the mesh forces
+    and their generalised forces. The same arithmetic as :func:`_film_solve` and the pair loop."""
+    hidx, hval, g0, g1, prm = s_.hidx, s_.hval, s_.g0, s_.g1, s_.prm
+    film, fmap, fexp, wgrid, sf, si = s_.film, s_.fmap, s_.fexp, s_.wgrid, s_.sf, s_.si
+    nh = hidx.shape[1]
+    for m in range(hidx.shape[0]):
+        if prm[m, P_KCONST] > 0.0 or prm[m, P_LUB] <= 0.0:
+            continue
+        width = prm[m, P_WIDTH]
+        tm, nw = fmap[m], int(wgrid[m, 2])
+        total = 0.0
+        for j in range(int(prm[m, P_NPAIR])):
+            slot = m * MAX_PAIRS + j
+            kind = si[2, slot]
+            if kind == 0:  # past the path of contact or not in contact
+                wnew[m, j] = 0.0
+                continue
+            ci, n, flank = si[0, slot], si[1, slot], si[3, slot]
+            ci1 = ci + 1 if ci + 1 < film.shape[1] else ci
+            cf, k = sf[S_CF, slot], sf[S_K, slot]
+            g = sf[S_R, slot] if kind == 2 else sf[S_T, slot]
+            spring = k * (sf[S_P, slot] + sf[S_DH, slot] * g)
+            fw = _film_at(film, tm, ci, ci1, cf, n, g, nw, 2)
+            w = wstate[m, j]
+            f = _pair_force(spring, flank, _film_at(film, tm, ci, ci1, cf, n, g, nw, 1), k, sf[S_DD, slot], w, fexp,
+                            sqtab, prm, m, ci, ci1, cf, n + g, nw)
+            wnew[m, j] = spring / width
+            total += f
+            if f != 0.0:
+                x = sf[S_X, slot]
+                ff = sf[S_MU, slot] * abs(f) + fw * width
+                if ff != 0.0:
+                    for p in range(nh):
+                        acc[hidx[m, p]] += ff * (g0[m, p] + x * g1[m, p])
+        force[m] = total
+        for p in range(nh):
+            acc[hidx[m, p]] -= total * hval[m, p]
+
+
+
 @nb.njit(cache=True, fastmath=_FAST, _nrt=False)
 def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wcell=None):
     """The accelerations ``acc`` [m/s^2] at (t, q, v), the mesh forces ``force`` [N] and the pairs' loads per width
@@ -497,8 +662,9 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
     minv, ptr, idx, kval, cval, fext = s_.minv, s_.ptr, s_.idx, s_.kval, s_.cval, s_.fext
     hidx, hval, g0, g1, prm, fm = s_.hidx, s_.hval, s_.g0, s_.g1, s_.prm, s_.fm
     ktab, rtab, mutab, wgrid = s_.ktab, s_.rtab, s_.mutab, s_.wgrid
-    film, fh0, fmap, fnode, fexp = s_.film, s_.fh0, s_.fmap, s_.fnode, s_.fexp
+    fexp, sf = s_.fexp, s_.sf
     load_dof = s_.load_dof
+    count = 0  # the lubricated pairs' slots in the scratch (the read: _read_walks)
     nd = q.size
     nm = hidx.shape[0]
     nh = hidx.shape[1]
@@ -529,6 +695,10 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
             lub = prm[m, P_LUB] > 0.0
             x0 = prm[m, P_X0]
             dx = prm[m, P_DX]
+            if lub and not s_.newton:  # the read's first pass; the roots and forces follow (_lubricated_forces)
+                _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell)
+                count = (m + 1) * MAX_PAIRS
+                continue
             for j in range(int(prm[m, P_NPAIR])):
                 s = (ph + j) * pitch
                 if s > length:
@@ -539,27 +709,9 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
                 e = _interp(rtab, m, x, x0, dx, nx)
                 fw = 0.0
                 f = 0.0
-                if lub:
-                    w = wstate[m, j]
-                    if s_.newton:  # the reference: Newton's method on the tables
-                        f, spring, fw = _lubricated_pair_newton(s_.hctab, s_.cotab, s_.fwtab, fexp, sqtab, prm, wgrid,
-                                                                m, x, k, e, d, dd, w)
-                    else:  # the read, written out: a call per pair cost half the dry loop (docs/coupling.md)
-                        ci, ci1, cf = _cell(x, x0, dx, nx)
-                        tm, nw = fmap[m], int(wgrid[m, 2])
-                        if wcell is not None:
-                            n0 = wcell[m, j]
-                        else:
-                            n0 = _start_cell(w, wgrid[m, 0], fexp, m, nw - 1)
-                        if s_.series:  # the cell's root by its series (contact_solve="series")
-                            spring, n, g, flank = _film_solve(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 1],
-                                                              nw, k, d - hb - e, -d - hb - e, n0, True)
-                        else:
-                            spring, n, g, flank = _film_solve(film, fh0, fnode, fexp, tm, m, ci, ci1, cf, wgrid[m, 1],
-                                                              nw, k, d - hb - e, -d - hb - e, n0)
-                        fw = _film_at(film, tm, ci, ci1, cf, n, g, nw, 2)
-                        f = _pair_force(spring, flank, _film_at(film, tm, ci, ci1, cf, n, g, nw, 1), k, dd, w, fexp,
-                                        sqtab, prm, m, ci, ci1, cf, n + g, nw)
+                if lub:  # the reference: Newton's method on the tables
+                    f, spring, fw = _lubricated_pair_newton(s_.hctab, s_.cotab, s_.fwtab, fexp, sqtab, prm, wgrid, m,
+                                                            x, k, e, d, dd, wstate[m, j])
                     wnew[m, j] = spring / width  # the load the film carries: the spring force it was solved with
                 else:
                     f = _dry_pair_force(k, cm * k / kref, d - hb - e, -d - hb - e, dd)
@@ -573,6 +725,9 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
         force[m] = total
         for p in range(nh):
             acc[hidx[m, p]] -= total * hval[m, p]
+    if count > 0:
+        _cell_roots(sf, count, s_.series)
+        _lubricated_forces(s_, wstate, acc, force, wnew, sqtab)
     for i in range(nd):
         acc[i] *= minv[i]
 
@@ -864,7 +1019,16 @@ def _compile(arrays: KernelArrays) -> _Compiled:
                      np.asarray(a.mutab, float), np.asarray(a.wgrid, float), np.asarray(a.hctab, float),
                      np.asarray(a.fwtab, float), np.asarray(a.cotab, float), int(a.load_dof), film,
                      np.ascontiguousarray(film[:, :, 0, 0]), fmap, fnode, fexp,
-                     a.contact_solve == "newton", a.contact_solve == "series")
+                     a.contact_solve == "newton", a.contact_solve == "series",
+                     _scratch(a.H.shape[0]), np.zeros((4, a.H.shape[0] * MAX_PAIRS), dtype=np.int64))
+
+
+def _scratch(nm: int) -> np.ndarray:
+    """The float scratch of :func:`_rhs`'s lubricated passes, with the root's inputs of an empty slot (a = p = 1,
+    dh = 0, y = 0.1: t = 0, finite)."""
+    sf = np.zeros((N_SCRATCH, nm * MAX_PAIRS))
+    sf[S_A], sf[S_P], sf[S_Y], sf[S_EH] = 1.0, 1.0, 0.1, math.exp(0.05)
+    return sf
 
 
 def _film_tables(a: KernelArrays) -> tuple[np.ndarray, np.ndarray]:
