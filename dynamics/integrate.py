@@ -378,7 +378,8 @@ def _cell_root(a, p, dh, y, e_half):
     Start: the root of the quadratic through exp(y t) at t = 0, 1/2, 1 (``e_half`` = exp(y / 2)), whose error in
     exp(y t) is below y^3 / 125, so that t is within y^2 / 125 of the root where the film thins under load
     (dh <= 0); then one Halley step (cubic convergence): t within about y^8 / 8e6, the force within about
-    y^9 / 8e6 (1e-14 for the default grids, y ~ 0.16; 2e-11 at y = 0.4).
+    y^9 / 8e6 (1e-14 for the default grids, y ~ 0.16; 2e-11 at y = 0.4). The step's exponential is exp(y / 2)
+    times :func:`_exp_near` (no library call, so that :func:`_cell_roots` vectorises over the pairs).
     """
     u = e_half - 1.0
     qa = a * 2.0 * u * u
@@ -658,7 +659,9 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
     ``wnew`` [N/m]; ``wcell`` (optional): the cells :func:`_start_cell` of the loads ``wstate`` (:func:`_start_cells`,
     the same in the four stages of a step), else computed here. Compiled without reference counting (``_nrt=False``:
     it allocates nothing, and the counting of its many array reads cost 14 % of the dry loop, 20 % of the
-    lubricated one); the film helpers are inlined into it (``inline="always"``)."""
+    lubricated one); the film helpers are inlined into it (``inline="always"``). The lubricated meshes' read goes
+    in three passes: the walks of all their pairs (:func:`_read_walks`), the cell roots of all pairs in one loop
+    without branches (:func:`_cell_roots`, which vectorises) and the forces (:func:`_lubricated_forces`)."""
     minv, ptr, idx, kval, cval, fext = s_.minv, s_.ptr, s_.idx, s_.kval, s_.cval, s_.fext
     hidx, hval, g0, g1, prm, fm = s_.hidx, s_.hval, s_.g0, s_.g1, s_.prm, s_.fm
     ktab, rtab, mutab, wgrid = s_.ktab, s_.rtab, s_.mutab, s_.wgrid

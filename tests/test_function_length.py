@@ -14,11 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("tehl_solver", "dynamics", "doe", "surrogates", "studies")
 LIMIT = 80
 
-EXCEPTIONS = {
-    "dynamics/integrate.py::_rhs": "the compiled right-hand side's hot loop: the lubricated pairs' table read is "
-                                   "written out in it, since a call per pair cost half the dry loop "
-                                   "(docs/coupling.md)",
-}
+EXCEPTIONS: dict[str, str] = {}
 """``path::function`` -> why it is longer than :data:`LIMIT` lines."""
 
 

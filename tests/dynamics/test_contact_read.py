@@ -9,6 +9,8 @@ bracket; the independent check is scipy's brentq on the same piecewise film (xto
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -18,6 +20,7 @@ from dynamics.integrate import (
     P_KREF,
     P_WIDTH,
     _cell_series,
+    _exp_near,
     _film_contact,
     _film_read,
     _film_tables,
@@ -199,3 +202,13 @@ def test_whole_runs_of_the_series_root_equal_the_newton_reference(default_gearbo
     assert np.abs(series.mesh_force - newton.mesh_force).max() <= 1e-6 * largest
     np.testing.assert_allclose(np.ptp(series.mesh_force, axis=0), np.ptp(newton.mesh_force, axis=0), rtol=1e-6)
     assert series.settings["contact_solve"] == "series"
+
+
+def test_the_roots_exponential_is_the_librarys_to_rounding():
+    # the cell root's exp without a library call (so that the roots of all pairs vectorise): against math.exp,
+    # itself within 1 ulp (glibc), over the root's range |y (t - 1/2)| <= y / 2 for load steps y up to 4
+    u = np.linspace(-2.0, 2.0, 4001)
+    err = np.array([abs(_exp_near(v) - math.exp(v)) / math.exp(v) for v in u])
+    assert err.max() < 6e-15
+    small = np.abs(u) <= 0.2  # the default grids: y = 0.16
+    assert err[small].max() < 1e-15
