@@ -13,7 +13,8 @@ of the two paths' mesh forces, and one 242 x 242 ``scipy.linalg.lu_factor`` as t
 ``DIR/dynamics/integrate.py`` (numpy and numba only) is loaded beside this one, and its ``run_kernel`` integrates the
 same kernel arrays (dry and lubricated read, from :func:`dynamics.simulate.kernel_input`), interleaved with this
 tree's: the ratios new / baseline of both loops, CPU time of the integration (one thread: less sensitive to a
-loaded machine than wall time), and the largest difference of the mesh forces of the two trees.
+loaded machine than wall time), and the largest difference of the mesh forces of the two trees. The script puts
+its own checkout first on ``sys.path`` (run from a worktree, it measures that worktree's code, not an installed copy).
 Usage: ``.venv/bin/python benchmarks/bench_lubricated_loop.py [--repeats 7] [--duration 0.2] [--base DIR]``.
 """
 
@@ -29,18 +30,20 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import scipy.linalg
-from threadpoolctl import threadpool_limits
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's packages, not an installed copy
 
-from doe.space import design_space
-from dynamics.gearbox import load_gearbox
-from dynamics.integrate import LOAD_COLUMNS, run_kernel
-from dynamics.kinematics import pairs_of
-from dynamics.lubrication import TabulatedLubrication
-from dynamics.simulate import kernel_input, simulate, time_grid
-from dynamics.system import build_system
-from tehl_solver.variables import INPUTS
+import numpy as np  # noqa: E402
+import scipy.linalg  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+from doe.space import design_space  # noqa: E402
+from dynamics.gearbox import load_gearbox  # noqa: E402
+from dynamics.integrate import LOAD_COLUMNS, run_kernel  # noqa: E402
+from dynamics.kinematics import pairs_of  # noqa: E402
+from dynamics.lubrication import TabulatedLubrication  # noqa: E402
+from dynamics.simulate import kernel_input, simulate, time_grid  # noqa: E402
+from dynamics.system import build_system  # noqa: E402
+from tehl_solver.variables import INPUTS  # noqa: E402
 
 
 class StandInFilm:
