@@ -25,6 +25,7 @@ from multiprocessing import get_context
 
 from doe import sweep_runner
 from doe.workers import init_worker, one_thread, resolve_start_method
+from studies import job_trace
 
 __all__ = ["Job", "JobPool", "active_pool", "job_pool", "run_jobs", "run_tasks"]
 
@@ -65,8 +66,10 @@ class JobPool:
         """Whether the tasks run in worker processes (False: in this process, one after the other)."""
         return self._executor is not None
 
-    def submit(self, func: Callable, task) -> Future:
-        """``func(task)`` on a worker (a finished future when the pool is serial)."""
+    def submit(self, func: Callable, task, label=None) -> Future:
+        """``func(task)`` on a worker (a finished future when the pool is serial); ``label`` names the task in
+        the job's trace (:mod:`studies.job_trace`, when it is on)."""
+        func, task = job_trace.wrap(func, task, label)
         if self._executor is not None:
             return self._executor.submit(func, task)
         future: Future = Future()
@@ -80,7 +83,7 @@ class JobPool:
     def map(self, func: Callable, tasks: Sequence, on_done: Callable[[int], None] | None = None) -> list:
         """``[func(task) for task in tasks]`` on the workers, in task order; ``on_done(i)`` as each finishes."""
         done = on_done or (lambda i: None)
-        futures = {self.submit(func, task): i for i, task in enumerate(tasks)}
+        futures = {self.submit(func, task, i): i for i, task in enumerate(tasks)}
         pending = set(futures)
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -92,6 +95,7 @@ class JobPool:
     def close(self) -> None:
         """Stop the workers (tasks not started are cancelled)."""
         if self._executor is not None:
+            job_trace.record_workers(self._executor)
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
 
@@ -132,8 +136,9 @@ def run_tasks(func: Callable, tasks: Sequence[Mapping], *, workers: int | None =
 class Job:
     """One task of a graph: ``func(task)`` once the jobs named in ``after`` are done; of the ready jobs the one of
     highest ``priority`` starts first (then the order of :func:`run_jobs`' list). A ``detached`` job fills a
-    worker that has nothing else to do and is not waited for: :func:`run_jobs` returns once the others are done
-    and submits a detached job not started by then; its ``future`` (set when it is submitted) holds its result."""
+    worker that has nothing else to do and is not waited for: :func:`run_jobs` returns once the others are done;
+    a detached job not started by the time the last of them finishes goes on the pool's queue then, before that
+    job's ``on_done`` runs here; its ``future`` (set when it is submitted) holds its result."""
 
     key: str
     func: Callable
@@ -172,7 +177,7 @@ def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object]
                        key=lambda j: (-j.priority, j.order))
         for job in _to_start(ready, running, pool):
             del waiting[job.key]
-            job.future = pool.submit(job.func, job.task)
+            job.future = pool.submit(job.func, job.task, job.key)
             running[job.future] = job
         if not running:
             missing = sorted({a for j in waiting.values() for a in j.after if a not in results})
@@ -180,12 +185,23 @@ def run_jobs(pool: JobPool, jobs: Iterable[Job], on_done: Callable[[str, object]
         finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
         for f in sorted(finished, key=lambda f: running[f].order):
             job = running.pop(f)
-            if not job.detached:
-                results[job.key] = f.result()
-                add(on_done(job.key, results[job.key]) or () if on_done is not None else ())
-    for job in list(waiting.values()):  # detached jobs that found no idle worker: on the pool's queue
-        job.future = pool.submit(job.func, job.task)
+            if job.detached:
+                continue
+            results[job.key] = f.result()
+            if on_done is None:
+                continue
+            if not owed():  # the last job known: the detached ones take the workers while on_done runs here
+                _submit_detached(waiting, pool)
+            add(on_done(job.key, results[job.key]) or ())
+    _submit_detached(waiting, pool)  # detached jobs that found no idle worker: on the pool's queue
     return results
+
+
+def _submit_detached(waiting: dict, pool: JobPool) -> None:
+    """Put the waiting detached jobs on the pool's queue (their ``future`` set), in their order."""
+    for job in sorted((j for j in waiting.values() if j.detached), key=lambda j: (-j.priority, j.order)):
+        del waiting[job.key]
+        job.future = pool.submit(job.func, job.task, job.key)
 
 
 def _to_start(ready: list, running: dict, pool: JobPool) -> list:

@@ -46,6 +46,7 @@ from studies.gearbox_map import gearbox_lubrication_map
 from studies.geometry_summary import format_geometry, geometry_summary
 from studies.html_report import write_html_report
 from studies.job_pool import Job, JobPool, job_pool
+from studies.job_trace import stage_timer
 from studies.load_sharing import error_case_markdown, gearbox_error_case
 from studies.lubrication_map import lubrication_map
 from studies.report import STAGES, main_job_report
@@ -147,13 +148,16 @@ def run_main_job(
         stages = _run_stages(gb, out, settings, study_cases, say, pool)
     stages["models"] = {"ids": stages["table1"]["best_model_ids"], "foreign": stages.pop("_foreign")}
     report = out / "report.md"
-    report.write_text(main_job_report(gb, out, stages, time.perf_counter() - t_job))
-    say(f"report written to {report}; one self-contained page: {write_html_report(report)}")
+    with stage_timer("report"):
+        report.write_text(main_job_report(gb, out, stages, time.perf_counter() - t_job))
+        say(f"report written to {report}; one self-contained page: {write_html_report(report)}")
     return MainJobResult(out, report, stages)
 
 
-SIDE_STAGES = ("lubrication_map", "modes", "load_sharing")
+SIDE_STAGES = ("gearbox", "lubrication_map", "modes", "load_sharing")
 """The stages that need no other stage's result: run on the job's workers beside the others (:func:`_run_stages`)."""
+WORKER_STAGES = (*SIDE_STAGES, "views")
+"""The stages that run whole on one of the job's workers (the views once Table 1 is done, beside the studies)."""
 
 
 def run_stage_task(task: dict) -> dict:
@@ -186,15 +190,16 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
         if stage is not None:
             say(f"[{name}] running ...")
             t0 = time.perf_counter()
-            payload = work(stage.dir)
+            with stage_timer(name):
+                payload = work(stage.dir)
             payload["wall_time_s"] = time.perf_counter() - t0
             stages[name] = {**stage.finish(payload), "reused": False}
             say(f"[{name}] done in {payload['wall_time_s']:.1f} s")
 
-    run_stage("gearbox", {}, lambda d: _stage_gearbox(gb, d))
     side = {}
-    for name, settings_, func in zip(SIDE_STAGES, ({}, {}, {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)}),
-                                     (_stage_lubrication_map, _stage_modes, _stage_load_sharing), strict=True):
+    for name, settings_, func in zip(SIDE_STAGES, ({}, {}, {}, {"pin_errors_m": list(LOAD_SHARING_PIN_ERRORS)}),
+                                     (_stage_gearbox, _stage_lubrication_map, _stage_modes, _stage_load_sharing),
+                                     strict=True):
         stage = folder(name, settings_)
         if stage is not None:
             side[name] = Job(f"stage {name}", run_stage_task, {"stage": stage, "func": func, "args": (gb, stage.dir)},
@@ -202,7 +207,7 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
     run_stage("table1", settings.table1_stage(), lambda d: _stage_table1(gb, d, settings, say, list(side.values())))
     t1 = stages["table1"]
     for job in side.values():  # started by Table 1's graph where a worker had nothing else to do, else now
-        job.future = job.future or pool.submit(job.func, job.task)
+        job.future = job.future or pool.submit(job.func, job.task, job.key)
     predictors = load_best_surrogates(t1, out / "table1")
     stages["_foreign"] = check_models(predictors, gb, allow_foreign=settings.allow_foreign_models)
     run_stage(
@@ -211,14 +216,17 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
          "speed_rpm": gb.operating.speed_rpm, "torque_nm": gb.operating.torque_nm},
         lambda d: _stage_coupling_check(gb, d, predictors, settings, say),
     )
+    views = folder("views", {"models": t1["best_model_ids"], **ViewsSettings().to_dict()})
+    if views is not None:  # on a worker, beside the studies' runs and this process's writing of their plots
+        side["views"] = Job("stage views", run_stage_task, {"stage": views, "func": _stage_views, "args": (
+            gb, views.dir, out / "table1", predictors)})
+        side["views"].future = pool.submit(run_stage_task, side["views"].task, side["views"].key)
     run_stage(
         "studies",
         {"duration": settings.study_duration, "studies": list(settings.studies), "models": t1["best_model_ids"],
          "cases": study_cases.to_dict()},
         lambda d: _stage_studies(gb, d, predictors, settings, study_cases, say),
     )
-    run_stage("views", {"models": t1["best_model_ids"], **ViewsSettings().to_dict()},
-              lambda d: run_views(gb, d, out / "table1", predictors, workers=settings.workers))
     run_stage("efficiency_map", {"models": t1["best_model_ids"], **EFFICIENCY_MAP_GRID,
                                  "other": EFFICIENCY_MAP_OTHER_GRID},
               lambda d: _stage_efficiency_map(gb, d, predictors, settings))
@@ -227,6 +235,12 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
         stages[name] = {**data, "reused": False}
         say(f"[{name}] done on a worker in {data['wall_time_s']:.1f} s")
     return {name: stages[name] for name in (*STAGES, "_foreign") if name in stages}  # the report's order
+
+
+def _stage_views(gb, d: Path, table1_dir: Path, predictors: dict) -> dict:
+    """The views (:func:`studies.views.run_views`) in one worker of the job's pool, its speed sweep serial there:
+    every run and oracle solve is the same function of its inputs on one BLAS thread wherever it runs."""
+    return run_views(gb, d, table1_dir, predictors, workers=1)
 
 
 def _quiet_aware(progress: Callable[[str], None] | None) -> Callable[[str], None]:

@@ -97,3 +97,25 @@ def test_a_detached_job_is_not_waited_for_and_keeps_its_result_in_its_future():
             side = Job("side", square, {"x": 7}, priority=-1, detached=True)
             out = run_jobs(pool, [Job("a", square, {"x": 2}), side])
             assert set(out) == {"a"} and side.future.result()["x"] == 49
+
+
+def nap(task):
+    import time
+
+    time.sleep(task["s"])
+    return {"x": task.get("x", 0), "pid": os.getpid()}
+
+
+def test_the_waiting_detached_jobs_take_the_workers_before_the_last_jobs_on_done():
+    # the last job's on_done may be long (Table 1 scores and plots a setting there): a worker that it frees must
+    # not idle meanwhile, so the detached jobs still waiting are on the pool's queue by then
+    seen = {}
+    with job_pool(2) as pool:
+        busy = Job("busy", nap, {"s": 1.0}, priority=-1, detached=True)  # holds the second worker
+        late = Job("late", nap, {"s": 0.0, "x": 5}, priority=-1, detached=True)
+
+        def done(key, result):
+            seen[key] = late.future is not None
+
+        run_jobs(pool, [Job("last", nap, {"s": 0.2}), busy, late], done)
+        assert seen == {"last": True} and late.future.result()["x"] == 5 and busy.future.result()["x"] == 0

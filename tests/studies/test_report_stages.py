@@ -5,7 +5,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from studies.main_job import SIDE_STAGES
+from studies.main_job import WORKER_STAGES
 from studies.report import STAGES, main_job_report
 
 MAIN_JOB = Path(__file__).resolve().parents[2] / "studies" / "main_job.py"
@@ -19,9 +19,9 @@ def _stages_run() -> list[str]:
 
 
 def test_the_report_lists_every_stage_in_order():
-    # the stages that need no other run on the job's workers beside the others; the rest in the report's order
-    assert set(STAGES) == set(_stages_run()) | set(SIDE_STAGES)
-    assert [s for s in STAGES if s not in SIDE_STAGES] == _stages_run()
+    # the stages that run whole on one of the job's workers beside the others; the rest in the report's order
+    assert set(STAGES) == set(_stages_run()) | set(WORKER_STAGES)
+    assert [s for s in STAGES if s not in WORKER_STAGES] == _stages_run()
 
 
 def test_the_stage_table_shows_the_views_stage(default_gearbox, tmp_path):
