@@ -55,8 +55,9 @@ def lu_reference(repeats: int = 50) -> float:
     return statistics.median(times)
 
 
-def run_job(tree: Path, out: Path, args) -> float:
-    """``tribodyn run`` of the code in ``tree`` into ``out``; its wall time [s] (stderr kept in ``out``.log)."""
+def run_job(tree: Path, out: Path, args, trace: Path | None = None) -> float:
+    """``tribodyn run`` of the code in ``tree`` into ``out``; its wall time [s] (stderr kept in ``out``.log); with
+    ``trace``, the account of its tasks and stages there (:mod:`studies.job_trace`)."""
     cmd = [sys.executable, "-c", "from cli import app; app()", "run", "--out", str(out),
            "--n-train", str(args.n_train), "--n-test", str(args.n_test), "--duration", str(args.duration)]
     if args.workers is not None:
@@ -65,6 +66,9 @@ def run_job(tree: Path, out: Path, args) -> float:
     # other's or an earlier run's compiled kernels
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "NUMBA_CACHE_DIR": str(out.with_name(out.name + "-numba-cache"))}
+    if trace is not None:
+        trace.unlink(missing_ok=True)
+        env["TRIBODYN_JOB_TRACE"] = str(trace)
     log = out.with_name(out.name + ".log")
     t = time.perf_counter()
     with open(log, "w") as fh:
@@ -167,6 +171,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--workers", type=int, default=None, help="worker processes of both jobs (default: all cores)")
     ap.add_argument("--out", type=Path, default=None, help="folder of the two job outputs (default: a temp dir)")
     ap.add_argument("--keep", action="store_true", help="keep the job outputs")
+    ap.add_argument("--trace", action="store_true",
+                    help="trace the new job's tasks and stages into DIR/new-trace.jsonl (studies.job_trace; "
+                         "benchmarks/profile_main_job.py --trace sums it up)")
     ap.add_argument("--reuse-base", action="store_true",
                     help="take the baseline job finished earlier in --out (its output and recorded wall time) "
                          "instead of running it again; the same machine and settings are then the user's care")
@@ -180,7 +187,7 @@ def main(argv=None) -> dict:
     try:
         lu0 = lu_reference()
         wall_base = reused_wall(out / "base") if a.reuse_base else run_job(tree, out / "base", a)
-        wall_new = run_job(HERE, out / "new", a)
+        wall_new = run_job(HERE, out / "new", a, trace=out / "new-trace.jsonl" if a.trace else None)
         lu1 = lu_reference()
         t1b, t1n = table1_best(out / "base"), table1_best(out / "new")
         result = {

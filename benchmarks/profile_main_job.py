@@ -136,16 +136,18 @@ def main(argv=None) -> dict:
     ap.add_argument("--numba-cache", type=Path, default=None,
                     help="numba cache folder (default: an empty one beside the job's output: a cold run)")
     ap.add_argument("--trace", type=Path, default=None, help="sum up this trace of an earlier run instead")
+    ap.add_argument("--job", type=Path, default=None,
+                    help="the output folder of that earlier run (default: DIR/job), e.g. bench_main_job's DIR/new")
     a = ap.parse_args(argv)
     a.out = a.out.resolve()
     a.out.mkdir(parents=True, exist_ok=True)
-    job = a.out / "job"
+    job = (a.job or a.out / "job").resolve()
     lu0 = lu_reference()
     trace, wall = a.trace, None
     if trace is None:
         trace = a.out / "trace.jsonl"
         wall = run_traced(job, trace, a)
-    result = {"settings": vars(a) | {"out": str(a.out), "trace": str(trace)}, "wall_s": wall,
+    result = {"settings": {k: str(v) for k, v in vars(a).items()} | {"trace": str(trace)}, "wall_s": wall,
               "machine": {"lu_242_ms_before_after": [1e3 * lu0, 1e3 * lu_reference()]},
               **summarise_trace(read_trace(trace)), "oracle": oracle_account(job), "fits": fit_account(job)}
     (a.out / "profile.json").write_text(json.dumps(result, indent=2, default=str))

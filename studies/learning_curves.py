@@ -41,8 +41,8 @@ import pandas as pd  # noqa: E402
 from surrogates.compare import compare_families, parse_family  # noqa: E402
 from tehl_solver.variables import INPUTS, OUTPUTS  # noqa: E402
 
-__all__ = ["COLUMNS", "WARM", "curve_sizes", "learning_curve", "plot_learning_curves", "table1_curves",
-           "write_learning_curves"]
+__all__ = ["COLD_FAMILIES", "COLUMNS", "WARM", "curve_sizes", "learning_curve", "merge_curve_parts",
+           "plot_learning_curves", "table1_curve_part", "table1_curve_parts", "table1_curves", "write_learning_curves"]
 
 WARM = {"gp": {"n_restarts": 0}}
 """Parameters of a warm-started fit per family besides its start (``theta0``, the previous size's ``theta_``): a
@@ -159,11 +159,8 @@ def write_learning_curves(table: pd.DataFrame, out_dir: Path, target_r2: float |
     return files
 
 
-def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.DataFrame, *, box=None,
-                  params: Mapping[str, dict] | None = None, k: int = 3, warm: bool = True) -> pd.DataFrame:
-    """The learning curve of a Table 1 training dataset: the adaptive rounds' sizes when the dataset is adaptive,
-    else ``k`` nested prefixes of the Latin hypercube; the full size is taken from Table 1's own fits; ``warm`` as
-    in :func:`learning_curve`."""
+def _curve_data(train, test, k: int):
+    """``(X, Y, Xt, Yt, design, sizes)`` of a Table 1 training dataset's curve (:func:`table1_curves`)."""
     frame = train.frame.sort_values("index")
     ok = frame[frame["status"] == "ok"]
     X, Y = ok[list(INPUTS)].to_numpy(dtype=float), ok[list(OUTPUTS)].to_numpy(dtype=float)
@@ -173,7 +170,50 @@ def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.Dat
     # sizes count oracle points; with failed solves the ok rows up to a size are fewer
     n_ok_before = np.cumsum((frame["status"] == "ok").to_numpy())
     steps = None if history is None else [int(n_ok_before[h["n_points"] - 1]) for h in history]
-    sizes = curve_sizes(len(ok), steps, k=k)
-    known = table.assign(pair=pair, design=design, n=len(ok))[list(COLUMNS)]
+    return X, Y, Xt, Yt, design, curve_sizes(len(ok), steps, k=k)
+
+
+def table1_curves(pair: str, train, test, families: Sequence[str], table: pd.DataFrame, *, box=None,
+                  params: Mapping[str, dict] | None = None, k: int = 3, warm: bool = True) -> pd.DataFrame:
+    """The learning curve of a Table 1 training dataset: the adaptive rounds' sizes when the dataset is adaptive,
+    else ``k`` nested prefixes of the Latin hypercube; the full size is taken from Table 1's own fits; ``warm`` as
+    in :func:`learning_curve`."""
+    X, Y, Xt, Yt, design, sizes = _curve_data(train, test, k)
+    known = table.assign(pair=pair, design=design, n=len(X))[list(COLUMNS)]
     return learning_curve(pair, design, X, Y, Xt, Yt, sizes, families, box=box, params=params, known=known,
                           warm=warm)
+
+
+COLD_FAMILIES = ("mlp",)
+"""Families whose curve fits start cold at every size (no :data:`WARM` entry): each size is a fit of its own."""
+
+
+def table1_curve_parts(train, test, families: Sequence[str], k: int = 3) -> list[tuple[tuple, tuple]]:
+    """The independent parts of :func:`table1_curves` below the full size (which Table 1's own fits give), as
+    ``(families, sizes)``: each size of a :data:`COLD_FAMILIES` family alone, the other families over every size
+    together (the GP's warm start runs from size to size). :func:`table1_curve_part` fits one part anywhere, and
+    :func:`merge_curve_parts` puts them together as :func:`table1_curves` gives them."""
+    sizes = _curve_data(train, test, k)[5][:-1]
+    cold = tuple(f for f in families if parse_family(f)[0] in COLD_FAMILIES)
+    rest = tuple(f for f in families if f not in cold)
+    parts = [((f,), (n,)) for n in sizes[::-1] for f in cold]  # the largest first: the longest jobs first
+    return parts + ([(rest, tuple(sizes))] if rest and sizes else [])
+
+
+def table1_curve_part(pair: str, train, test, families: Sequence[str], sizes: Sequence[int], *, box=None,
+                      params: Mapping[str, dict] | None = None, k: int = 3, warm: bool = True) -> pd.DataFrame:
+    """One part of :func:`table1_curves` (:func:`table1_curve_parts`): its families fitted at its sizes."""
+    X, Y, Xt, Yt, design, _ = _curve_data(train, test, k)
+    return learning_curve(pair, design, X, Y, Xt, Yt, sizes, families, box=box, params=params, warm=warm)
+
+
+def merge_curve_parts(pair: str, train, test, families: Sequence[str], table: pd.DataFrame, parts, k: int = 3
+                      ) -> pd.DataFrame:
+    """The rows of :func:`table1_curves` from its parts (:func:`table1_curve_part`) and Table 1's own scores at
+    the full size (``table``): by size, then in the order of ``families``."""
+    X, _, _, _, design, _ = _curve_data(train, test, k)
+    known = table.assign(pair=pair, design=design, n=len(X))[list(COLUMNS)]
+    rows = pd.concat([*[p for p in parts if len(p)], known], ignore_index=True)
+    rank = rows["family"].map({f: i for i, f in enumerate(families)})
+    order = np.lexsort((rank.to_numpy(), rows["n"].to_numpy()))  # stable: outputs keep their order
+    return rows.iloc[order].reset_index(drop=True)[list(COLUMNS)]

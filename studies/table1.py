@@ -46,10 +46,24 @@ from dynamics.gearbox import load_gearbox
 from dynamics.kinematics import pairs_of
 from studies.cases import cases_from_operating
 from studies.job_pool import Job, active_pool, job_pool, run_jobs
-from studies.learning_curves import table1_curves, write_learning_curves
+from studies.learning_curves import (
+    COLD_FAMILIES,
+    merge_curve_parts,
+    table1_curve_part,
+    table1_curve_parts,
+    table1_curves,
+    write_learning_curves,
+)
 from studies.parity import parity_plot, residual_plot
 from surrogates.adaptive import AdaptiveSettings, adaptive_sample
-from surrogates.compare import box_from_metadata, compare_families, family_params, feasible_families
+from surrogates.compare import (
+    Comparison,
+    box_from_metadata,
+    compare_families,
+    family_params,
+    feasible_families,
+    parse_family,
+)
 from surrogates.protocol import ExtrapolationWarning, NonPhysicalWarning
 from surrogates.registry import save_model
 from tehl_solver.provenance import json_default, short_hash
@@ -604,24 +618,31 @@ def _sample_and_fit(run: _Run, pairs, setups: Sequence[_Setting], extra_jobs: Se
         jobs = [job for st in setups for pair in pairs for job in _design_jobs(run, pair, st, not pool.parallel)]
         n_fits = len(setups) * len(pairs)
         with steps(len(jobs) + n_fits, "table1 designs and fits", show=run.progress, unit="task") as bar:
+            parts: dict[tuple, dict] = {}  # (setting, pair) -> {job key: result} of its fit jobs
+
             def done(key: str, result) -> list[Job]:
                 if key in extra:
                     return []
-                bar.update(1, key)
                 name, pair, what = key.split("/")
-                if what == "fit":
-                    work[name]["fitted"][pair] = (result["comparison"], result["curve"])
+                if what.startswith("fit"):
+                    mine = parts[(name, pair)]
+                    mine[key] = result
+                    if any(v is None for v in mine.values()):
+                        return []
+                    bar.update(1, f"{name}/{pair}/fit")
+                    work[name]["fitted"][pair] = _assemble_fits(mine, found, name, pair)
                     if len(work[name]["fitted"]) == len(pairs):
                         _designs_of(work[name], found, name, pairs)
                         if on_setting is not None:
                             on_setting(name, work[name])
                     return []
+                bar.update(1, key)
                 found[key] = result
-                return _fit_job(run, by_name[name], pair, found, work[name]["datasets"])
+                return _fit_job(run, by_name[name], pair, found, work[name]["datasets"], parts)
 
             for key in list(found):  # adaptive training designs finished above
                 name, pair, _ = key.split("/")
-                jobs += _fit_job(run, by_name[name], pair, found, work[name]["datasets"])
+                jobs += _fit_job(run, by_name[name], pair, found, work[name]["datasets"], parts)
             extra = {job.key for job in extra_jobs}
             run_jobs(pool, [*extra_jobs, *jobs], done)
     return work
@@ -640,8 +661,9 @@ def _pool(workers):
     return contextlib.nullcontext(pool) if pool is not None else job_pool(workers)
 
 
-def _fit_job(run: _Run, st: _Setting, pair: str, found: dict, datasets: dict) -> list[Job]:
-    """The fit job of a pair once both its designs are in ``found`` (recorded in ``datasets`` and checked)."""
+def _fit_job(run: _Run, st: _Setting, pair: str, found: dict, datasets: dict, parts: dict) -> list[Job]:
+    """The fit jobs of a pair once both its designs are in ``found`` (recorded in ``datasets`` and checked; their
+    keys in ``parts[(setting, pair)]``, see :func:`fit_jobs`)."""
     keys = [f"{st.name}/{pair}/{name}" for name in ("train", "test")]
     if not all(k in found for k in keys):
         return []
@@ -655,7 +677,33 @@ def _fit_job(run: _Run, st: _Setting, pair: str, found: dict, datasets: dict) ->
     families = list(run.families if st.families is None else st.families)
     task = {"pair": pair, "train": train, "test": test, "families": families, "params": run.params,
             "curves": st.curves}
-    return [Job(f"{st.name}/{pair}/fit", fit_pair, task, priority=1)]
+    jobs = fit_jobs(f"{st.name}/{pair}/fit", task)
+    parts[(st.name, pair)] = {job.key: None for job in jobs}
+    return jobs
+
+
+def fit_jobs(key: str, task: dict) -> list[Job]:
+    """:func:`fit_pair` of a task as independent jobs (:func:`fit_part`), so that the workers share a pair's fits:
+    the MLP (the longest fit) alone and the other families together at the full size, and with the learning
+    curve each smaller size of the MLP alone and the other families' curve together
+    (:func:`studies.learning_curves.table1_curve_parts`); the longest first. :func:`merge_fit_parts` gives
+    :func:`fit_pair`'s result from theirs: every fit is the same function of its inputs, seeded, on one thread."""
+    n_ok = int(task["train"].n_ok)
+    kept, _ = feasible_families(task["families"], n_ok) if n_ok else ([], {})
+    cold = [f for f in kept if parse_family(f)[0] in COLD_FAMILIES]
+    groups = [g for g in ([[f] for f in cold] + [[f for f in kept if f not in cold]]) if g]
+    specs = [("fit", g, None) for g in groups] or [("fit", list(task["families"]), None)]
+    if task["curves"]:
+        specs += [("curve", list(f), list(n)) for f, n in table1_curve_parts(task["train"], task["test"], kept)]
+    return [Job(f"{key}:{i}", fit_part, {**task, "part": part, "part_families": fams, "sizes": sizes},
+                priority=1) for i, (part, fams, sizes) in enumerate(specs)]
+
+
+def _assemble_fits(results: dict, found: dict, name: str, pair: str) -> tuple:
+    """``(comparison, curve)`` of a pair from its fit jobs' results (:func:`merge_fit_parts`)."""
+    train, test = found[f"{name}/{pair}/train"][0], found[f"{name}/{pair}/test"][0]
+    out = merge_fit_parts(pair, train, test, list(results.values()))
+    return out["comparison"], out["curve"]
 
 
 def _score_pair(run: _Run, pair: str, train, test, cmp):
@@ -742,6 +790,47 @@ def fit_pair(task: dict) -> dict:
     curve = None
     if task["curves"]:
         curve = table1_curves(pair, train, test, families, cmp.table.assign(pair=pair), box=box, params=params)
+    return {"comparison": cmp, "curve": curve}
+
+
+def fit_part(task: dict) -> dict:
+    """One job of :func:`fit_jobs` (module-level, for worker processes): ``task["part"]`` ``"fit"``, the families
+    ``task["part_families"]`` fitted on the training design and scored (:func:`surrogates.compare.compare_families`),
+    or ``"curve"``, their learning-curve fits at ``task["sizes"]``
+    (:func:`studies.learning_curves.table1_curve_part`)."""
+    pair, train, test, families = task["pair"], task["train"], task["test"], task["part_families"]
+    box = box_from_metadata(train.metadata, INPUTS)
+    params = family_params(task["families"], train.metadata, task["params"])
+    if task["part"] == "curve":
+        return {"part": "curve", "families": task["families"], "rows": table1_curve_part(
+            pair, train, test, families, task["sizes"], box=box, params=params)}
+    X, Y = train.xy(INPUTS, OUTPUTS)
+    Xt, Yt = test.xy(INPUTS, OUTPUTS)
+    with warnings.catch_warnings():  # a negative h_c returned as 0 is counted and stated in the report
+        warnings.simplefilter("ignore", NonPhysicalWarning)
+        cmp = compare_families(X, Y, Xt, Yt, families, box=box, params=params)
+    return {"part": "fit", "families": task["families"], "curves": task["curves"], "comparison": cmp}
+
+
+def merge_fit_parts(pair: str, train, test, results: Sequence[dict]) -> dict:
+    """:func:`fit_pair`'s result from the results of its :func:`fit_jobs`: the comparisons' rows, models and
+    evaluations in the order of the families, and the learning curve's rows as
+    :func:`studies.learning_curves.table1_curves` orders them."""
+    fits = [r for r in results if r["part"] == "fit"]
+    families = fits[0]["families"]
+    rank = {f: i for i, f in enumerate(families)}
+    table = pd.concat([r["comparison"].table for r in fits], ignore_index=True)
+    table = table.iloc[np.argsort(table["family"].map(rank).to_numpy(), kind="stable")].reset_index(drop=True)
+    models = {f: m for r in fits for f, m in r["comparison"].models.items()}
+    evals = {f: e for r in fits for f, e in r["comparison"].evaluations.items()}
+    skipped = {f: n for r in fits for f, n in r["comparison"].skipped.items()}
+    order = sorted(models, key=rank.get)
+    cmp = Comparison(table=table, evaluations={f: evals[f] for f in order}, models={f: models[f] for f in order},
+                     skipped=skipped)
+    curve = None
+    if fits[0]["curves"]:
+        curve = merge_curve_parts(pair, train, test, families, cmp.table.assign(pair=pair),
+                                  [r["rows"] for r in results if r["part"] == "curve"])
     return {"comparison": cmp, "curve": curve}
 
 
