@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import Future
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +16,9 @@ from dynamics.geometry import cached_geometry
 from dynamics.lubrication import OraclePredictor, TabulatedLubrication
 from dynamics.oracle_predictors import BoxedPredictor
 from dynamics.simulate import simulate
-from studies.job_pool import active_pool, run_tasks
+from studies.job_pool import Job, active_pool, run_tasks
 
-__all__ = ["coupling_check", "write_coupling_check"]
+__all__ = ["coupling_check", "oracle_row_jobs", "write_coupling_check"]
 
 TOLERANCE = 0.02  #: largest accepted relative difference of RMS and peak-to-peak mesh force [-]
 
@@ -41,6 +42,35 @@ def solve_rows(task: dict) -> np.ndarray:
     return task["oracle"].predict(task["X"])
 
 
+def solve_rows_timed(task: dict) -> dict:
+    """:func:`solve_rows` with its time [s] (``{"Y": rows, "s": seconds}``; module-level, for worker processes)."""
+    t0 = time.perf_counter()
+    Y = solve_rows(task)
+    return {"Y": Y, "s": time.perf_counter() - t0}
+
+
+def oracle_row_jobs(gb, boxes: dict, *, speed_rpm: float, torque_nm: float, grid: tuple[int, int] = (9, 7)
+                    ) -> tuple[list[Job], dict]:
+    """The oracle run's table rows, before the surrogates exist: one detached job per row
+    (:class:`studies.job_pool.Job`, for the idle workers of an earlier step) and ``{pair: {row bytes: job}}`` for
+    :func:`coupling_check`'s ``early``. The rows are those :func:`_prefetch` finds for the same grid and
+    ``boxes`` (pair -> (2, 4) box of the surrogates' training design); a row the check asks for that is not among
+    them is solved then, so the check is the same either way."""
+    jobs, early = [], {}
+    for pair, box in boxes.items():
+        oracle, recorder = OraclePredictor.for_gearbox(gb, thermal=True), _Recorder()
+        TabulatedLubrication(BoxedPredictor(recorder, box), n_x=grid[0], n_w=grid[1]).tabulate(
+            gb, cached_geometry(gb), pair, speed_rpm, torque_nm)
+        early[pair] = {}
+        for row in np.vstack(recorder.rows):
+            if row.tobytes() not in early[pair]:
+                job = Job(f"coupling_check/{pair}/{len(early[pair])}", solve_rows_timed,
+                          {"oracle": oracle, "X": row[None, :]}, priority=-2, detached=True)
+                early[pair][row.tobytes()] = job
+                jobs.append(job)
+    return jobs, early
+
+
 class _MappedOracle:
     """An :class:`OraclePredictor` whose ``predict`` sends every row to :func:`studies.job_pool.run_tasks`, or
     takes it from the rows solved ahead (:meth:`prefetch`) on the job's workers."""
@@ -52,23 +82,33 @@ class _MappedOracle:
         self.started: float | None = None  #: when the first row was sent ahead [s, perf_counter]
         self.finished: list[float] = []  #: when each row sent ahead was solved [s, perf_counter]
         self.waited = 0.0  #: time predict spent waiting for rows sent ahead [s]
+        self.early: dict[bytes, Future] = {}  #: row bytes -> future of its solve sent by an earlier step
+        self.early_s = 0.0  #: the solve times of the early rows used [s]
+
+    def adopt(self, jobs: dict) -> None:
+        """Take the rows an earlier step sent to the workers (``{row bytes: Job}`` of :func:`oracle_row_jobs`)."""
+        self.early.update({key: job.future for key, job in jobs.items() if job.future is not None})
 
     def prefetch(self, X, pool) -> None:
         """Start the solves of the rows of ``X`` on ``pool``'s workers (one task per row, as :meth:`predict`)."""
         self.started = self.started or time.perf_counter()
         for row in np.asarray(X, dtype=float):
-            if row.tobytes() not in self.ahead:
+            if row.tobytes() not in self.ahead and row.tobytes() not in self.early:
                 future = pool.submit(solve_rows, {"oracle": self.inner, "X": row[None, :]})
                 future.add_done_callback(lambda f: self.finished.append(time.perf_counter()))
                 self.ahead[row.tobytes()] = future
 
     def predict(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=float)
-        futures = [self.ahead.get(row.tobytes()) for row in X]
+        futures = [self.ahead.get(row.tobytes(), self.early.get(row.tobytes())) for row in X]
         missing = [i for i, f in enumerate(futures) if f is None]
         t0 = time.perf_counter()
         rows = [None if f is None else f.result() for f in futures]
         self.waited += time.perf_counter() - t0
+        for i, r in enumerate(rows):
+            if isinstance(r, dict):  # an early row (solve_rows_timed)
+                self.early_s += r["s"]
+                rows[i] = r["Y"]
         self.bar.update(len(X) - len(missing))
         if missing:
             tasks = [{"oracle": self.inner, "X": X[i:i + 1]} for i in missing]
@@ -121,6 +161,7 @@ def coupling_check(
     workers: int | None = 1,
     scheduler: str | None = None,
     show_progress: bool = False,
+    early: dict | None = None,
 ) -> dict:
     """The same short run with the surrogates and with the thermal oracle in the loop (same table grid).
 
@@ -143,6 +184,9 @@ def coupling_check(
         does not depend on them.
     show_progress : bool
         Show N of M oracle solves with an ETA (:func:`doe.progress.steps`).
+    early : dict, optional
+        Oracle rows an earlier step sent to the job's workers (:func:`oracle_row_jobs`), used where they are the
+        rows asked for.
     """
     n_x, n_w = grid
     boxes = {pair: getattr(p, "box_", None) for pair, p in predictors.items()}
@@ -150,6 +194,9 @@ def coupling_check(
     with steps(len(predictors) * n_x * n_w, "coupling_check oracle", show=show_progress, unit="solve") as bar:
         inner = {pair: _MappedOracle(OraclePredictor.for_gearbox(gb, thermal=True), workers, scheduler, bar)
                  for pair in predictors}
+        for pair, jobs in (early or {}).items():
+            if pair in inner:
+                inner[pair].adopt(jobs)
         oracle = {pair: BoxedPredictor(inner[pair], boxes[pair]) for pair in predictors}
         _prefetch(gb, inner, boxes, speed_rpm, torque_nm, (n_x, n_w))
         return _compare_runs(gb, predictors, oracle, speed_rpm, torque_nm, duration, (n_x, n_w), progress)
@@ -169,7 +216,8 @@ def _compare_runs(gb, predictors, oracle, speed_rpm, torque_nm, duration, grid, 
     t0 = time.perf_counter()
     lub_o = TabulatedLubrication(oracle, n_x=n_x, n_w=n_w, name="oracle")
     res_o = simulate(gb, speed_rpm, torque_nm, duration=duration, lubrication=lub_o)
-    wall_o = time.perf_counter() - t0 + _ahead_time([o.inner for o in oracle.values()])
+    mapped = [o.inner for o in oracle.values()]
+    wall_o = time.perf_counter() - t0 + _ahead_time(mapped) + sum(m.early_s for m in mapped) / _workers()
     meshes = {
         name: _mesh_agreement(res_s.mesh_force[:, i], res_o.mesh_force[:, i], res_s.static_mesh_force[i])
         for i, name in enumerate(res_s.mesh_names)
@@ -192,6 +240,12 @@ def _compare_runs(gb, predictors, oracle, speed_rpm, torque_nm, duration, grid, 
         "wall_oracle_s": wall_o,
         "speedup": wall_o / wall_s,
     }
+
+
+def _workers() -> int:
+    """The worker count of the active job pool (1 without one)."""
+    pool = active_pool()
+    return pool.workers if pool is not None else 1
 
 
 def _ahead_time(mapped: list) -> float:

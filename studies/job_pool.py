@@ -205,13 +205,14 @@ def _submit_detached(waiting: dict, pool: JobPool) -> None:
 
 
 def _to_start(ready: list, running: dict, pool: JobPool) -> list:
-    """The ready jobs to submit now: one more than the workers (one waits in the queue, so that no worker idles
-    while this process handles a finished job), a detached job only for a worker with nothing to do."""
+    """The ready jobs to submit now: twice as many as the workers (one per worker waits in the queue, so that no
+    worker idles while this process handles a finished job, which may take seconds: Table 1 scores and plots a
+    setting there), a detached job only for a worker with nothing to do."""
     if not pool.parallel:
         return ready[:1]
     out, busy = [], len(running)
     for job in ready:
-        if busy >= pool.workers + (0 if job.detached else 1):
+        if busy >= pool.workers * (1 if job.detached else 2):
             continue
         out.append(job)
         busy += 1

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from doe.progress import is_quiet
+from doe.space import design_space
 from dynamics.gearbox import Gearbox, load_gearbox
 from dynamics.kinematics import pairs_of
 from dynamics.kinematics_plots import plot_gearbox_kinematics
@@ -40,7 +41,7 @@ from dynamics.lubrication import OUT_OF_BOX_POLICIES, TabulatedLubrication
 from dynamics.modes import gearbox_modes
 from dynamics.simulate import simulate
 from studies.cases import STUDIES, StudyCases, cases_from_operating, load_study_cases
-from studies.coupling_check import coupling_check, write_coupling_check
+from studies.coupling_check import coupling_check, oracle_row_jobs, write_coupling_check
 from studies.efficiency_map import efficiency_map_report, shipped_counterpart
 from studies.gearbox_map import gearbox_lubrication_map
 from studies.geometry_summary import format_geometry, geometry_summary
@@ -59,6 +60,7 @@ from studies.validation import MAX_DURATION_S
 from studies.views import ViewsSettings, run_views
 from surrogates.adaptive import AdaptiveSettings
 from tehl_solver.provenance import json_default
+from tehl_solver.variables import INPUTS
 
 __all__ = ["MainJobSettings", "MainJobResult", "run_main_job", "run_named_study"]
 
@@ -203,8 +205,13 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
         stage = folder(name, settings_)
         if stage is not None:
             side[name] = Job(f"stage {name}", run_stage_task, {"stage": stage, "func": func, "args": (gb, stage.dir)},
-                             priority=-1, detached=True)
-    run_stage("table1", settings.table1_stage(), lambda d: _stage_table1(gb, d, settings, say, list(side.values())))
+                             priority=-2, detached=True)
+    # the coupling check's oracle rows on the box of the training designs, for Table 1's idle workers
+    boxes = {pair: design_space(gb, pair).box(INPUTS) for pair in pairs_of(gb)}
+    row_jobs, early = oracle_row_jobs(gb, boxes, speed_rpm=gb.operating.speed_rpm,
+                                      torque_nm=gb.operating.torque_nm, grid=settings.check_grid)
+    run_stage("table1", settings.table1_stage(),
+              lambda d: _stage_table1(gb, d, settings, say, [*row_jobs, *side.values()]))
     t1 = stages["table1"]
     for job in side.values():  # started by Table 1's graph where a worker had nothing else to do, else now
         job.future = job.future or pool.submit(job.func, job.task, job.key)
@@ -214,7 +221,7 @@ def _run_stages(gb, out: Path, settings: MainJobSettings, study_cases: StudyCase
         "coupling_check",
         {"duration": settings.check_duration, "grid": list(settings.check_grid), "models": t1["best_model_ids"],
          "speed_rpm": gb.operating.speed_rpm, "torque_nm": gb.operating.torque_nm},
-        lambda d: _stage_coupling_check(gb, d, predictors, settings, say),
+        lambda d: _stage_coupling_check(gb, d, predictors, settings, say, early),
     )
     views = folder("views", {"models": t1["best_model_ids"], **ViewsSettings().to_dict()})
     if views is not None:  # on a worker, beside the studies' runs and this process's writing of their plots
@@ -391,10 +398,10 @@ def _stage_modes(gb, d: Path) -> dict:
     return {"files": [str(d / "modes.md"), str(d / "modes.json")], "n_modes": len(rest)}
 
 
-def _stage_coupling_check(gb, d: Path, predictors: dict, settings: MainJobSettings, say) -> dict:
+def _stage_coupling_check(gb, d: Path, predictors: dict, settings: MainJobSettings, say, early=None) -> dict:
     check = coupling_check(gb, predictors, speed_rpm=gb.operating.speed_rpm, torque_nm=gb.operating.torque_nm,
                            duration=settings.check_duration, grid=settings.check_grid, progress=say,
-                           workers=settings.workers, show_progress=True)
+                           workers=settings.workers, show_progress=True, early=early)
     files = write_coupling_check(check, d)
     say(f"[coupling_check] worst RMS diff {check['worst_rms_rel_diff']:.2%}, speed-up {check['speedup']:.0f}x")
     return {"files": [str(f) for f in files], "within_2_percent": check["within_2_percent"],

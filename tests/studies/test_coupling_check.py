@@ -48,3 +48,32 @@ def test_on_the_job_pool_every_oracle_row_is_solved_ahead_and_the_check_is_the_s
         monkeypatch.setattr(cc, "run_tasks", no_misses)
         ahead = cc.coupling_check(default_gearbox, models, workers=2, **kw)
     assert ahead["oracle_solves"] == 3 * 5 * 3 and ahead["meshes"] == serial["meshes"]  # bit for bit
+
+
+def test_rows_sent_by_an_earlier_step_are_the_rows_asked_for_and_the_check_is_the_same(default_gearbox,
+                                                                                      monkeypatch):
+    # the main job sends the oracle run's rows to Table 1's idle workers before the surrogates exist, on the box
+    # of the training designs; the check then takes them instead of solving them again
+    from studies.job_pool import run_jobs
+
+    monkeypatch.setattr(cc, "OraclePredictor", CheapOracle)
+    kw = {"duration": 0.003, "grid": (5, 3)}
+    models = {p: FilmModel() for p in ("sun-planet", "planet-planet", "planet-ring")}
+    serial = cc.coupling_check(default_gearbox, models, workers=1, **kw)
+    jobs, early = cc.oracle_row_jobs(default_gearbox, {p: None for p in models}, speed_rpm=3000.0, torque_nm=100.0,
+                                     grid=kw["grid"])
+    assert len(jobs) == 3 * 5 * 3 and all(job.detached for job in jobs)
+    sent = []
+    prefetch = cc._MappedOracle.prefetch
+
+    def spy(self, X, pool):
+        prefetch(self, X, pool)
+        sent.append(len(self.ahead))
+
+    monkeypatch.setattr(cc._MappedOracle, "prefetch", spy)
+    with job_pool(2) as pool:
+        run_jobs(pool, jobs)  # all detached: on the pool's queue
+        check = cc.coupling_check(default_gearbox, models, workers=2, early=early, **kw)
+    assert sent and max(sent) == 0  # no row was sent again
+    assert check["oracle_solves"] == 3 * 5 * 3 and check["meshes"] == serial["meshes"]  # bit for bit
+    assert check["wall_oracle_s"] > 0
