@@ -14,7 +14,9 @@ processes limited to one thread and an empty numba cache each (both cold, as on 
 ``scipy.linalg.lu_factor`` (median of 50) before and after the two runs is the machine reference printed beside
 the wall times.
 
-Reported (JSON on stdout, ``DIR/bench_main_job.json``): the wall time of each job and the ratio new / baseline;
+Reported (JSON on stdout, ``DIR/bench_main_job.json``): the wall time of each job and the ratio new / baseline,
+and the CPU time of each job with its workers (the process tree's user + system time: on a machine shared with
+other work the steadier comparison);
 Table 1's best family and its test R2 per pair and output in both, and the difference; the coupling check's
 per-mesh RMS and peak-to-peak (surrogate and oracle runs) and their relative differences; for every CSV table of
 the studies and views stages present in both outputs, the largest absolute and relative difference per numeric
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -70,15 +73,22 @@ def run_job(tree: Path, out: Path, args, trace: Path | None = None) -> float:
         trace.unlink(missing_ok=True)
         env["TRIBODYN_JOB_TRACE"] = str(trace)
     log = out.with_name(out.name + ".log")
-    t = time.perf_counter()
+    t, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(log, "w") as fh:
         done = subprocess.run(cmd, cwd=str(tree), env=env, stdout=fh, stderr=subprocess.STDOUT, check=False)
     wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the job and its workers (joined, so counted here)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     if done.returncode != 0:
         raise RuntimeError(f"the job of {tree} failed (exit {done.returncode}); see {log}:\n"
                            + log.read_text()[-3000:])
-    out.with_name(out.name + ".wall.json").write_text(json.dumps({"wall_s": wall, "tree": str(tree)}))
+    out.with_name(out.name + ".wall.json").write_text(json.dumps({"wall_s": wall, "cpu_s": cpu, "tree": str(tree)}))
     return wall
+
+
+def recorded_cpu(out: Path) -> float | None:
+    """The CPU time [s] of a finished job and its workers that :func:`run_job` recorded (None before it did)."""
+    return json.loads(out.with_name(out.name + ".wall.json").read_text()).get("cpu_s")
 
 
 def reused_wall(out: Path) -> float:
@@ -198,6 +208,7 @@ def main(argv=None) -> dict:
             "lu_242_ms_before_after": [1e3 * lu0, 1e3 * lu1],
             "wall_s": {"base": wall_base, "new": wall_new},
             "ratio_new_over_base": wall_new / wall_base,
+            "cpu_s": {"base": recorded_cpu(out / "base"), "new": recorded_cpu(out / "new")},
             "table1": compare_table1(t1b, t1n),
             "coupling_check": compare_coupling(out / "base", out / "new"),
             "tables": compare_tables(out / "base", out / "new"),
