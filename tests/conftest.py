@@ -5,6 +5,9 @@ from __future__ import annotations
 import re
 
 import pytest
+import typer
+import typer.main
+import typer.testing
 
 from doe.progress import set_quiet
 from dynamics.gearbox import default_gearbox_text, load_gearbox, parse_gearbox
@@ -33,6 +36,36 @@ def set_key(text: str, key: str, value: str) -> str:
     if count != 1:
         raise AssertionError(f"test fixture: key {key!r} not found")
     return new
+
+
+def _registered(app: typer.Typer) -> tuple:
+    """What typer builds a click command from: the app's commands and, recursively, its sub-apps."""
+    return (app, tuple(c.callback for c in app.registered_commands),
+            tuple((g.name, _registered(g.typer_instance)) for g in app.registered_groups))
+
+
+_BUILT: dict[tuple, object] = {}
+
+
+def _command_once(app: typer.Typer):
+    """``typer.main.get_command`` built once per app and set of registered commands.
+
+    typer's ``CliRunner.invoke`` rebuilds the whole click command tree from the app's signatures and annotations on
+    every call (``typing.get_type_hints`` and ``inspect.signature`` of every command): about 0.1 s of CPU per
+    invocation of this CLI, 80 % of a typical in-process CLI test. The built command is what ``app()`` runs; click
+    commands keep no state between invocations (each gets a fresh context), so one build serves them all. The key
+    holds the registered callbacks, so an app that gains a command is built again.
+    """
+    key = _registered(app)
+    if key not in _BUILT:
+        _BUILT[key] = typer.main.get_command(app)
+    return _BUILT[key]
+
+
+# typer.testing calls the name it imported (``from typer.main import get_command as _get_command``); where a typer
+# release renames it, the assignment is inert and the runner builds the command on each call as before
+if hasattr(typer.testing, "_get_command"):
+    typer.testing._get_command = _command_once
 
 
 @pytest.fixture(autouse=True)
