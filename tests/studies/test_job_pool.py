@@ -14,16 +14,9 @@ from studies.cases import Case, StudyCases
 from studies.job_pool import Job, JobPool, active_pool, job_pool, run_jobs, run_tasks
 from studies.seed_studies import run_studies, run_study
 from studies.table1 import build_table1
+from tests.studies.pool_tasks import fail, square
 from tests.studies.test_seed_studies import FilmModel
 from tests.studies.test_table1 import fake_oracle
-
-
-def square(task):
-    return {"x": task["x"] ** 2, "pid": os.getpid()}
-
-
-def fail(task):
-    raise RuntimeError(f"task {task['x']} failed")
 
 
 def test_run_tasks_uses_the_active_pool_and_gives_the_serial_results():
