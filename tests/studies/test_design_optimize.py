@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -183,24 +184,32 @@ def test_the_cli_runs_the_optimiser_and_refuses_a_bad_budget(tmp_path, stand_in,
     assert bad.exit_code == 2 and "--budget" in bad.output and bad.output.count("Error:") == 1
 
 
-def test_the_html_section_embeds_the_plots_and_refuses_a_folder_without_a_report(tmp_path, stand_in):
+@pytest.fixture(scope="module")
+def small_optimization(tmp_path_factory):
+    """The folder of one small optimisation of the stand-in (read by the two report tests below)."""
+    folder = tmp_path_factory.mktemp("small-optimization")
     space = _space()
-    stand_in(space)
-    optimize_design(space, tmp_path, budget=8, n_initial=5, batch_size=2, seed=0)
-    section = design_optimization_section(tmp_path)
+    evaluate, point = _stand_in(space, "minimize")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(design_optimize, "evaluate_design", evaluate)
+        mp.setattr(design_optimize, "design_point", point)
+        optimize_design(space, folder, budget=8, n_initial=5, batch_size=2, seed=0)
+    return folder
+
+
+def test_the_html_section_embeds_the_plots_and_refuses_a_folder_without_a_report(tmp_path, small_optimization):
+    section = design_optimization_section(small_optimization)
     assert section.startswith('<section class="design-optimization"') and section.count("data:image/png;base64") == 2
     assert "verified optimum" in section
     with pytest.raises(ValueError, match="optimize.md"):
         design_optimization_section(tmp_path / "nothing")
 
 
-def test_the_report_page_shows_an_optimisation_written_into_the_job_folder(tmp_path, stand_in):
+def test_the_report_page_shows_an_optimisation_written_into_the_job_folder(tmp_path, small_optimization):
     from studies.html_report import DESIGN_FOLDER, markdown_to_html
 
     (tmp_path / "report.md").write_text("# Job\n\nText.\n")
     assert "design-optimization" not in markdown_to_html(tmp_path / "report.md")
-    space = _space()
-    stand_in(space)
-    optimize_design(space, tmp_path / DESIGN_FOLDER, budget=8, n_initial=5, batch_size=2, seed=0)
+    shutil.copytree(small_optimization, tmp_path / DESIGN_FOLDER)  # as the main job writes it beside its report
     page = markdown_to_html(tmp_path / "report.md")
     assert page.count('id="design-optimization"') == 1 and "verified optimum" in page
