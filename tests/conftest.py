@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import re
 
 import pytest
+import threadpoolctl
 import typer
 import typer.main
 import typer.testing
@@ -66,6 +68,25 @@ def _command_once(app: typer.Typer):
 # release renames it, the assignment is inert and the runner builds the command on each call as before
 if hasattr(typer.testing, "_get_command"):
     typer.testing._get_command = _command_once
+
+
+def _one_thread_per_worker() -> None:
+    """One BLAS / OpenMP thread in each pytest-xdist worker (``make test`` runs one worker per core).
+
+    OpenBLAS and torch's OpenMP pool start one thread per core in every process; with a worker per core the
+    threads of the workers outnumber the cores, and their spin-waits then burn the time the other worker needs.
+    The variables are inherited by the processes that the tests start (the DOE workers pin themselves to one thread
+    anyway, :func:`doe.workers.init_worker`); values the user has set are kept. A run in one process
+    (``TEST_WORKERS=0``) keeps the libraries' defaults.
+    """
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+    threadpoolctl.threadpool_limits(int(os.environ["OPENBLAS_NUM_THREADS"]))
+
+
+_one_thread_per_worker()
 
 
 @pytest.fixture(autouse=True)
