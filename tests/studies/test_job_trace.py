@@ -7,7 +7,7 @@ import os
 
 from studies import job_trace
 from studies.job_pool import Job, job_pool, run_jobs
-from tests.studies.test_job_pool import square
+from tests.studies.pool_tasks import square
 
 
 def test_every_task_and_stage_is_recorded_with_its_process_and_times(tmp_path, monkeypatch):
@@ -20,7 +20,7 @@ def test_every_task_and_stage_is_recorded_with_its_process_and_times(tmp_path, m
     lines = [json.loads(line) for line in path.read_text().splitlines()]
     tasks = [e for e in lines if e["what"] == "task"]
     assert sorted(e["label"] for e in tasks) == ["a", "b"]
-    assert {e["kind"] for e in tasks} == {"tests.studies.test_job_pool.square"}
+    assert {e["kind"] for e in tasks} == {"tests.studies.pool_tasks.square"}
     assert {e["pid"] for e in tasks} == {out["a"]["pid"], out["b"]["pid"]} and os.getpid() not in {e["pid"]
                                                                                                    for e in tasks}
     assert all(e["t1"] >= e["t0"] and e["cpu"] >= 0 for e in tasks)
