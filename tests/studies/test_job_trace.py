@@ -26,8 +26,11 @@ def test_every_task_and_stage_is_recorded_with_its_process_and_times(tmp_path, m
     assert all(e["t1"] >= e["t0"] and e["cpu"] >= 0 for e in tasks)
     stage = [e for e in lines if e["what"] == "stage"]
     assert [e["kind"] for e in stage] == ["sampling"] and stage[0]["pid"] == os.getpid()
-    workers = [e for e in lines if e["what"] == "worker"]  # each worker's whole CPU time when the pool stops
-    assert len(workers) == 2 and all(e["cpu"] is not None and e["cpu"] >= 0 for e in workers)
+    # each started worker's whole CPU time when the pool stops; the executor starts its processes on demand, so
+    # with b waiting on a the second worker may never have been started
+    workers = [e for e in lines if e["what"] == "worker"]
+    assert 1 <= len(workers) <= 2 and all(e["cpu"] is not None and e["cpu"] >= 0 for e in workers)
+    assert {e["pid"] for e in tasks} <= {e["pid"] for e in workers}
 
 
 def test_without_the_variable_nothing_is_wrapped_or_written(tmp_path, monkeypatch):
