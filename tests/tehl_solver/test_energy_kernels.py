@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 from tehl_solver.energy_fv import FVWalls
 from tehl_solver.energy_linalg import band_lu, band_lu_t, band_solve, band_solve_t, solve_band_with_walls
 from tehl_solver.isothermal import _residual_terms
+from tests.tehl_solver.thermal_passes import count_thermal_passes
 
 thermal_loop = importlib.import_module("tehl_solver.thermal_loop")
 
@@ -156,7 +157,7 @@ def test_the_stagnation_rule_lets_a_steadily_converging_heavy_point_finish_its_d
     assert thermal_loop._progressing([8.0, 7.0, 5.0, 4.0, 3.9])
     assert not thermal_loop._progressing([8.0, 7.0, 5.0, 4.5, 4.1]) and not thermal_loop._progressing([8.0, 3.0])
     c = Contact(R=0.011443, u_e=21.34, srr=-1.16, w=3.62e5)
-    passes = _count_thermal_passes(monkeypatch)
+    passes = count_thermal_passes(monkeypatch)
     r = solve(c)
     assert len(passes) == 1 and passes[0][0] is False and passes[0][1] > 20 and passes[0][2]
     monkeypatch.setattr(thermal_loop, "_PROGRESS", 0.0)  # the rule off: the stagnation hands over at iteration 20
@@ -193,7 +194,7 @@ def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteratio
     from tehl_solver import Contact, solve
 
     c = Contact(R=0.0030671547207441873, u_e=1.8907076661382867, srr=0.8633847588065287, w=363128.6310791348)
-    passes = _count_thermal_passes(monkeypatch)
+    passes = count_thermal_passes(monkeypatch)
     heavy = solve(c)
     assert [p[0] for p in passes] == [True] and passes[0][2]
     monkeypatch.setattr(thermal_loop, "_ROBUST_PH", float("inf"))  # the default pass, whose rule this test is about
@@ -207,17 +208,3 @@ def test_a_default_pass_stuck_near_its_tolerance_hands_over_at_the_30th_iteratio
     for name in ("h_c", "h_min", "friction", "p_max", "dT_oil_max"):
         assert_allclose(getattr(r, name), getattr(ref, name), rtol=1e-9)
         assert getattr(heavy, name) == getattr(r, name)
-
-
-def _count_thermal_passes(monkeypatch) -> list:
-    """Record (robust, iterations, converged) of every thermal pass that :func:`tehl_solver.solve` runs."""
-    solve_mod = importlib.import_module("tehl_solver.solve")
-    passes, inner = [], solve_mod._thermal
-
-    def counted(*args, **kwargs):
-        out = inner(*args, **kwargs)
-        passes.append((args[2], out[3], out[5]))
-        return out
-
-    monkeypatch.setattr(solve_mod, "_thermal", counted)
-    return passes

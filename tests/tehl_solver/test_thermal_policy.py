@@ -8,23 +8,10 @@ import math
 import numpy as np
 
 from tehl_solver import Contact, solve
+from tests.tehl_solver.thermal_passes import count_thermal_passes
 
 thermal_loop = importlib.import_module("tehl_solver.thermal_loop")
 OUTPUTS = ("h_c", "h_min", "friction", "p_max", "dT_oil_max")
-
-
-def _count_thermal_passes(monkeypatch) -> list:
-    """Record (robust, iterations, converged) of every thermal pass that :func:`tehl_solver.solve` runs."""
-    solve_mod = importlib.import_module("tehl_solver.solve")
-    passes, inner = [], solve_mod._thermal
-
-    def counted(*args, **kwargs):
-        out = inner(*args, **kwargs)
-        passes.append((args[2], out[3], out[5]))
-        return out
-
-    monkeypatch.setattr(solve_mod, "_thermal", counted)
-    return passes
 
 
 def _errors(r, ref) -> np.ndarray:
@@ -40,7 +27,7 @@ def test_a_heavily_loaded_point_takes_the_robust_pass_at_once(monkeypatch):
     robust pass from the isothermal solution; with the rule on it runs that robust pass alone, so the answer is the
     same to the last bit, in fewer iterations."""
     c = Contact(R=0.002935082957882722, u_e=0.5476172423229528, srr=-0.42867622273959727, w=427181.1708923119)
-    passes = _count_thermal_passes(monkeypatch)
+    passes = count_thermal_passes(monkeypatch)
     r = solve(c)
     assert r.p_hertz > thermal_loop._ROBUST_PH
     assert len(passes) == 1 and passes[0][0] is True and passes[0][2]
@@ -56,7 +43,7 @@ def test_a_heavily_loaded_point_takes_the_robust_pass_at_once(monkeypatch):
 def test_a_point_below_the_threshold_keeps_its_default_pass(monkeypatch):
     """p_h = 1.76 GPa, just below the threshold: the default pass as before, the same answer to the last bit."""
     c = Contact(R=0.0023536997520545015, u_e=0.6579195866096923, srr=-0.3160400243019108, w=197443.82559444426)
-    passes = _count_thermal_passes(monkeypatch)
+    passes = count_thermal_passes(monkeypatch)
     r = solve(c)
     assert r.p_hertz < thermal_loop._ROBUST_PH and [p[0] for p in passes] == [False]
     monkeypatch.setattr(thermal_loop, "_ROBUST_PH", math.inf)
@@ -71,7 +58,7 @@ def test_a_heavy_point_that_converged_in_its_default_pass_is_at_least_as_close_t
     close to the same point solved to a 100 times tighter tolerance (measured when the rule was written: the
     largest difference 8.4e-4 of h_c before, 9.7e-5 now)."""
     c = Contact(R=0.004033402925875452, u_e=7.308848733422183, srr=1.4537045897471037, w=569682.8181647182)
-    passes = _count_thermal_passes(monkeypatch)
+    passes = count_thermal_passes(monkeypatch)
     r = solve(c)
     assert [p[0] for p in passes] == [True]
     monkeypatch.setattr(thermal_loop, "_ROBUST_PH", math.inf)

@@ -1,0 +1,20 @@
+"""Test helper: the thermal passes that :func:`tehl_solver.solve` runs (a module of its own, shared by the tests of
+the thermal loop's rules)."""
+
+from __future__ import annotations
+
+import importlib
+
+
+def count_thermal_passes(monkeypatch) -> list:
+    """Record (robust, iterations, converged) of every thermal pass that :func:`tehl_solver.solve` runs."""
+    solve_mod = importlib.import_module("tehl_solver.solve")
+    passes, inner = [], solve_mod._thermal
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        passes.append((args[2], out[3], out[5]))
+        return out
+
+    monkeypatch.setattr(solve_mod, "_thermal", counted)
+    return passes
