@@ -1,7 +1,8 @@
 """Benchmark of the TEHL oracle: wall time per solve before/after, on a Latin hypercube of the gear envelope.
 
 Run: ``.venv/bin/python benchmarks/bench_tehl.py [--points 60] [--seed S] [--baseline-rev REV[,REV2...]]
-[--no-baseline] [--thermal-only] [--repeats 3] [--scheme conservative|advective] [--clock cpu|wall]``.
+[--no-baseline] [--thermal-only] [--repeats 3] [--scheme conservative|advective] [--clock cpu|wall]
+[--per-point] [--reference-tol TOL]``.
 
 Operating points: a Latin hypercube (scipy.stats.qmc) of the gear envelope, log-uniform R 2-60 mm,
 u_e 0.5-25 m/s, w 1e4-6e5 N/m and uniform srr -1.5..1.5, default grid, Eyring rheology, default oil and steel.
@@ -24,6 +25,12 @@ with cold starts, and the current code warm-started from the nearest solved neig
 95th percentile and maximum time per solve (``--clock``), failures, and the largest relative change of h_c,
 h_min, friction, p_max and the peak oil temperature rise against the baseline. One core: NUMBA_NUM_THREADS =
 OMP_NUM_THREADS = 1 and one BLAS thread (set before numpy is imported).
+
+``--reference-tol 1e-6`` also solves every point with the current code to that tolerance of the thermal iteration
+(both of its tolerances, default and robust, set to it; not timed) and gives, for every way, the largest relative
+change of the outputs against that tight solution (the accuracy of each way, not only its agreement with the
+baseline). ``--per-point`` prints one line per point and way: time [LU], thermal iterations, Hertz pressure, sliding
+speed and the operating point, slowest first.
 """
 
 from __future__ import annotations
@@ -113,6 +120,32 @@ def _repeated(repeats: int, fn, *args, **kwargs):
     return r, float(np.median(ts))
 
 
+def reference(points, thermal: bool, tol: float) -> list:
+    """Every point solved with the current code, both tolerances of the thermal iteration set to ``tol`` (the tight
+    reference of the accuracy columns; not timed)."""
+    loop = importlib.import_module("tehl_solver.thermal_loop")
+    old = loop._TOL
+    loop._TOL = (tol, tol)
+    try:
+        return [tehl_solver.solve(c, thermal=thermal, on_failure="nan") for c in points]
+    finally:
+        loop._TOL = old
+
+
+def per_point(runs: dict, lu: np.ndarray, points) -> str:
+    """One line per point and way, slowest (in the current code's cold starts) first."""
+    cold = runs["cold"][0] / lu
+    lines = [f"{'point':>5} {'way':>14} {'LU':>8} {'its':>4} {'p_h GPa':>8} {'u_s m/s':>8}  operating point"]
+    for i in np.argsort(-cold):
+        c = points[i]
+        for name, (t, res) in runs.items():
+            r = res[i]
+            lines.append(f"{i:5d} {name:>14} {t[i] / lu[i]:8.1f} {r.iterations:4d} {r.p_hertz / 1e9:8.2f} "
+                         f"{abs(c.u_e * c.srr):8.2f}  R={c.R:.4g} u_e={c.u_e:.4g} srr={c.srr:+.3f} w={c.w:.4g}"
+                         f"{'' if r.converged else '  FAILED'}")
+    return "\n".join(lines)
+
+
 def run(points, bases: dict, thermal: bool, repeats: int = 1):
     """Time the ways point by point (each the median of ``repeats`` solves, the ways interleaved): each baseline
     of ``bases`` ({name: module}), the current code cold and warm; returns ({name: (times [s], results)}, LU
@@ -147,9 +180,9 @@ def _change(results, ref, name: str) -> float:
     return float(np.max(np.abs(a[ok] - b[ok]) / scale)) if ok.any() else float("nan")
 
 
-def table(label: str, runs: dict, lu: np.ndarray) -> str:
+def table(label: str, runs: dict, lu: np.ndarray, tight: list | None = None) -> str:
     """Median, p95 and max per solve in ms and LU units, their ratios to the baseline, failures, and the largest
-    relative output changes against the baseline."""
+    relative output changes against the baseline (and against the tight solutions ``tight``, if given)."""
     ref_name = next(iter(runs))  # the first baseline, or the current code's cold starts without one
     ref = runs[ref_name][1]
     unit = float(np.median(lu))
@@ -174,6 +207,12 @@ def table(label: str, runs: dict, lu: np.ndarray) -> str:
             f"{_change(res, ref, 'p_max'):8.1e} "
             f"{_change(res, ref, 'dT_oil_max'):8.1e}"
         )
+    if tight is not None:
+        lines.append(f"{'':>14} largest change against the tight solutions: h_c, h_min, friction, p_max, dT_oil")
+        for name, (_, res) in runs.items():
+            cells = " ".join(f"{_change(res, tight, k):8.1e}" for k in ("h_c", "h_min", "friction", "p_max",
+                                                                          "dT_oil_max"))
+            lines.append(f"{name:>14} {cells}")
     lines.append(f"(d: largest change against {ref_name}, relative; dT_oil relative to (rise + 1 K), friction to "
                  "(|friction| + 1e-3 w), i.e. a traction coefficient floor of 0.001 where srr ~ 0)")
     return "\n".join(lines)
@@ -193,6 +232,11 @@ def main(argv=None) -> None:
         "--scheme", choices=("conservative", "advective"), default="conservative",
         help="energy rows of the current code (advective: the baseline's discretisation, isolates the speed work)",
     )
+    parser.add_argument("--per-point", action="store_true",
+                        help="one line per point and way: time [LU], thermal iterations, p_h, sliding speed")
+    parser.add_argument("--reference-tol", type=float, default=None,
+                        help="also solve every point to this tolerance (not timed) and give each way's largest "
+                             "change against it")
     parser.add_argument("--clock", choices=sorted(CLOCK), default="cpu",
                         help="CPU time of this process (default; less disturbed by other jobs) or wall time")
     args = parser.parse_args(argv)
@@ -208,10 +252,14 @@ def main(argv=None) -> None:
         bases = {f"base {rev}": import_baseline(rev, Path(tmp)) for rev in revs}
         for mod in [*bases.values(), tehl_solver]:  # grids, compilation, caches
             mod.solve(mod.Contact(R=0.01, u_e=5.0, srr=0.5, w=1e5))
-        if not args.thermal_only:
-            print(table("isothermal", *run(points, bases, thermal=False, repeats=args.repeats)), flush=True)
-        if not args.isothermal_only:
-            print(table("thermal (Eyring)", *run(points, bases, thermal=True, repeats=args.repeats)), flush=True)
+        for label, thermal in (("isothermal", False), ("thermal (Eyring)", True)):
+            if (args.thermal_only and not thermal) or (args.isothermal_only and thermal):
+                continue
+            runs, lu = run(points, bases, thermal=thermal, repeats=args.repeats)
+            tight = None if args.reference_tol is None else reference(points, thermal, args.reference_tol)
+            print(table(label, runs, lu, tight), flush=True)
+            if args.per_point:
+                print(per_point(runs, lu, points), flush=True)
 
 
 if __name__ == "__main__":

@@ -65,6 +65,10 @@ N_LAYERS = 9
 _PRESOLVE_TOL = 1e-3
 #: start that solve from the isothermal solution on a coarse grid (:func:`tehl_solver.problem._coarse_start`)
 _COARSE = True
+#: a cold thermal solve on a grid of at least this many nodes starts from the thermal solution on the grid of half
+#: its intervals, solved to the tolerance _COARSE_THERMAL_TOL (:func:`_coarse_thermal`)
+_COARSE_THERMAL_MIN = 241
+_COARSE_THERMAL_TOL = 3e-3
 
 
 @dataclass(frozen=True)
@@ -299,45 +303,35 @@ def _blas_controller():
 
 
 def _solve(
-    contact, lubricant, solids, thermal, rheology, grid, on_failure, robust, initial=None, layers=N_LAYERS
+    contact, lubricant, solids, thermal, rheology, grid, on_failure, robust, initial=None, layers=N_LAYERS,
+    tol=None, coarse=True,
 ) -> TEHLResult:
+    """``solve``; ``tol`` replaces the thermal iteration's tolerances (the coarse-grid pass's looser one), and
+    ``coarse`` allows the coarse-grid thermal start (:func:`_coarse_thermal`) of a cold thermal solve."""
     t_start = time.perf_counter()
-    if not isinstance(contact, Contact):
-        raise ValueError(f"contact must be a tehl_solver.Contact, {type(contact).__name__} was given")
-    if rheology not in RHEOLOGIES:
-        raise ValueError(f"rheology must be one of {list(RHEOLOGIES)}, {rheology!r} was given")
-    if on_failure not in ON_FAILURE:
-        raise ValueError(f"on_failure must be one of {list(ON_FAILURE)}, {on_failure!r} was given")
-    if not isinstance(thermal, (bool, np.bool_)):
-        raise ValueError(f"thermal must be True or False, {thermal!r} was given")
-    nodes = resolve_nodes(grid)
-    lub = load_lubricant("iso-vg-32" if lubricant is None else lubricant)
-    if solids is None:
-        solids = "steel"
-    if isinstance(solids, (tuple, list)):
-        if len(solids) != 2:
-            raise ValueError(f"solids must be one solid or a pair, {len(solids)} were given")
-        solid1, solid2 = load_solid(solids[0]), load_solid(solids[1])
-    else:
-        solid1 = solid2 = load_solid(solids)
-
-    integer = isinstance(layers, (int, np.integer)) and not isinstance(layers, bool)
-    if not (integer and 5 <= layers <= 65 and layers % 2 == 1):
-        raise ValueError(f"layers must be an odd integer in [5, 65], {layers!r} was given")
+    nodes, lub, solid1, solid2 = _arguments(contact, lubricant, solids, thermal, rheology, grid, on_failure, layers)
     if initial is not None:
         check_initial(initial)
     s = _setup(contact, lub, solid1, solid2, nodes, int(layers))
     warm = None if initial is None else _warm_start(s, initial, bool(thermal))
+    warm_failed, warm_its = False, 0
+    if initial is None and thermal and coarse and nodes >= _COARSE_THERMAL_MIN:
+        start = _coarse_thermal(contact, lub, (solid1, solid2), rheology, nodes, robust, layers)
+        warm = None if start is None else _warm_start(s, start, True)
+        warm_its = 0 if start is None else start.iterations  # the coarse grid's thermal iterations count too
     n = s.grid.n
     T = np.full((n, s.layers), contact.T0)
     iso = None
-    warm_failed, warm_its = False, 0
     if warm is not None and not thermal:
         iso = _isothermal(s, robust, tol=1e-8, start=(warm[0].P, warm[0].H0))
         if not iso.converged:
             iso = None
     elif warm is not None:
-        out, T, _, iterations, residual, converged = _thermal(s, rheology, robust, warm[0], T_start=warm[1])
+        # a heavily loaded point takes the robust settings from a warm start too (thermal_loop._ROBUST_PH)
+        robust_warm = robust or s.ph > thermal_loop._ROBUST_PH
+        out, T, _, iterations, residual, converged = _thermal(s, rheology, robust_warm, warm[0], T_start=warm[1],
+                                                              tol=tol)
+        iterations += warm_its
         if converged:
             return _finish(s, out, T, rheology, True, converged, iterations, residual, t_start, on_failure, nodes)
         T = np.full((n, s.layers), contact.T0)
@@ -356,15 +350,65 @@ def _solve(
     else:
         # a heavily loaded point takes the robust settings from the start (thermal_loop._ROBUST_PH)
         robust_start = robust or warm_failed or s.ph > thermal_loop._ROBUST_PH
-        out, T, _, iterations, residual, converged = _thermal(s, rheology, robust_start, iso)
-        if not converged and not robust_start:
-            out, T, _, it2, residual, converged = _thermal(s, rheology, True, iso)
-            iterations += it2
-        if not converged:  # an extreme point on which the robust mixing flip-flops: heavier damping, once more
-            out, T, _, it3, residual, converged = _thermal(s, rheology, True, iso, beta=_LAST_MIXING)
-            iterations += it3
+        out, T, iterations, residual, converged = _thermal_passes(s, rheology, robust_start, iso, tol)
         iterations += warm_its
     return _finish(s, out, T, rheology, bool(thermal), converged, iterations, residual, t_start, on_failure, nodes)
+
+
+def _arguments(contact, lubricant, solids, thermal, rheology, grid, on_failure, layers):
+    """The checked arguments of :func:`solve`: node count, lubricant and the two solids (ValueError naming the
+    parameter, the value and the rule)."""
+    if not isinstance(contact, Contact):
+        raise ValueError(f"contact must be a tehl_solver.Contact, {type(contact).__name__} was given")
+    if rheology not in RHEOLOGIES:
+        raise ValueError(f"rheology must be one of {list(RHEOLOGIES)}, {rheology!r} was given")
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"on_failure must be one of {list(ON_FAILURE)}, {on_failure!r} was given")
+    if not isinstance(thermal, (bool, np.bool_)):
+        raise ValueError(f"thermal must be True or False, {thermal!r} was given")
+    nodes = resolve_nodes(grid)
+    lub = load_lubricant("iso-vg-32" if lubricant is None else lubricant)
+    if solids is None:
+        solids = "steel"
+    if isinstance(solids, (tuple, list)):
+        if len(solids) != 2:
+            raise ValueError(f"solids must be one solid or a pair, {len(solids)} were given")
+        solid1, solid2 = load_solid(solids[0]), load_solid(solids[1])
+    else:
+        solid1 = solid2 = load_solid(solids)
+    integer = isinstance(layers, (int, np.integer)) and not isinstance(layers, bool)
+    if not (integer and 5 <= layers <= 65 and layers % 2 == 1):
+        raise ValueError(f"layers must be an odd integer in [5, 65], {layers!r} was given")
+    return nodes, lub, solid1, solid2
+
+
+def _thermal_passes(s: _Setup, rheology: str, robust: bool, iso, tol):
+    """The thermal passes of a cold start from the isothermal solution ``iso``: the default settings (unless
+    ``robust``), the robust retry if they fail, and a last one with heavier mixing (0.2). Returns (outcome,
+    temperatures, thermal iterations of all passes, residual, converged)."""
+    out, T, _, iterations, residual, converged = _thermal(s, rheology, robust, iso, tol=tol)
+    if not converged and not robust:
+        out, T, _, it2, residual, converged = _thermal(s, rheology, True, iso, tol=tol)
+        iterations += it2
+    if not converged:  # an extreme point on which the robust mixing flip-flops: heavier damping, once more
+        out, T, _, it3, residual, converged = _thermal(s, rheology, True, iso, beta=_LAST_MIXING, tol=tol)
+        iterations += it3
+    return out, T, iterations, residual, converged
+
+
+def _coarse_thermal(contact, lub, solids, rheology: str, nodes: int, robust: bool, layers: int):
+    """The thermal solution of ``contact`` on the grid of (nodes - 1)/2 + 1 nodes over the same domain, solved to the
+    looser tolerance _COARSE_THERMAL_TOL (the start of the fine-grid thermal iteration, :func:`_warm_start`), or
+    None if that solve fails.
+
+    The cold start's first energy solve, at the inlet viscosities, overestimates the shear heating several times,
+    and a fast-sliding point spends 10-15 of its 20-40 thermal iterations approaching the fixed point from there:
+    on the coarse grid these iterations cost about half as much, and the fine grid starts near its fixed point
+    (the same fixed point: the fine-grid iteration decides convergence with its own tolerances)."""
+    coarse_nodes = (nodes - 1) // 2 + 1
+    r = _solve(contact, lub, solids, True, rheology, coarse_nodes, "nan", robust, None, layers,
+               tol=(_COARSE_THERMAL_TOL, _COARSE_THERMAL_TOL), coarse=False)
+    return r if r.converged else None
 
 
 def _finish(s, out, T, rheology, thermal, converged, iterations, residual, t_start, on_failure, nodes):

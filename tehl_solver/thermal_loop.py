@@ -79,6 +79,8 @@ _REUSE = True
 #: largest temperature change [K] at which settled outputs go to the final solve although the last inner solve
 #: did not meet its tolerance
 _FINAL_DT_K = 0.1
+#: largest temperature change of the last thermal iteration [K] at which the outputs' change may end it
+_CONVERGED_K = 2.0
 #: chord steps of the final pressure solve before it falls back to full Newton steps (0: full Newton at once)
 _FINAL_CHORD = 12
 #: wall coupling of the moving heat source (seed Eq. 13): exact by GMRES over the banded energy LU
@@ -171,7 +173,7 @@ def _smooth(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: float | None = None):
+def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: float | None = None, tol=None):
     lub, c = s.lub, s.contact
     Z, wz = layer_weights(s.layers)
     T, lf = _start(s, iso, T_start, rheology)  # temperatures [K] and the log of the Eyring factor eta*/eta
@@ -181,7 +183,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
     max_outer = 150 if robust else 60
     max_step = 0.15 if robust else 0.5
     prev = (math.inf, math.inf, math.inf)
-    tol = _TOL[1] if robust else _TOL[0]
+    tol = (_TOL if tol is None else tol)[1 if robust else 0]  # (default, robust) tolerances
     change = math.inf
     i0, flow, out = int(np.argmin(np.abs(s.grid.X))), None, iso
     # a warm start is near the solution: the conservative rows from the first iteration on
@@ -241,7 +243,7 @@ def _thermal(s: _Setup, rheology: str, robust: bool, iso, T_start=None, beta: fl
         tol = tol if robust else _default_tolerance(outer, change, tol, dT_history)
         if tol is None:
             break  # stagnating: hand over to the robust retry (exact wall coupling, heavier damping) early
-        if change < tol and (out.converged or (dT < _FINAL_DT_K and not final_failed)):
+        if change < tol and dT < _CONVERGED_K and (out.converged or (dT < _FINAL_DT_K and not final_failed)):
             # the strict pressure solve at the final temperatures; it also decides when the inexact inner solves
             # have not met their own tolerance but the temperatures have settled (below _FINAL_DT_K)
             final = _final_pressure(s, T, lf, P, H0, max_step)

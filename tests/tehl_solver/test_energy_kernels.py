@@ -139,6 +139,7 @@ def test_a_point_the_robust_pass_leaves_unconverged_gets_the_last_more_damped_pa
         return out
 
     monkeypatch.setattr(solve_mod, "_thermal", counted)
+    monkeypatch.setattr(solve_mod, "_COARSE_THERMAL_MIN", 10**9)  # the passes from the isothermal solution
     monkeypatch.setattr(thermal_loop, "_MIXING", (0.5, 1.8))
     r = solve(c)
     assert passes[-1] == (thermal_loop._LAST_MIXING, True) and not any(ok for _, ok in passes[:-1])

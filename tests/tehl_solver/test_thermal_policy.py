@@ -81,6 +81,8 @@ def test_a_rejected_anderson_step_keeps_the_robust_pass_off_a_false_convergence(
     c = Contact(R=0.0027452905853306434, u_e=5.341779615767568, srr=-0.1353759432468229, w=272890.00924408884)
     reject, tol = thermal_loop._REJECT, thermal_loop._TOL
     assert reject > 0.0
+    monkeypatch.setattr(importlib.import_module("tehl_solver.solve"), "_COARSE_THERMAL_MIN", 10**9)  # the passes
+    # from the isothermal solution (the coarse-grid start avoids this false convergence by itself)
     r = solve(c)
     monkeypatch.setattr(thermal_loop, "_REJECT", 0.0)  # the safeguard off
     old = solve(c)
