@@ -27,7 +27,8 @@ h_min, friction, p_max and the peak oil temperature rise against the baseline. O
 OMP_NUM_THREADS = 1 and one BLAS thread (set before numpy is imported).
 
 ``--reference-tol 1e-6`` also solves every point with the current code to that tolerance of the thermal iteration
-(both of its tolerances, default and robust, set to it; not timed) and gives, for every way, the largest relative
+(both of its tolerances, default and robust, set to it; from the isothermal solution, without the coarse-grid
+thermal start; not timed) and gives, for every way, the largest relative
 change of the outputs against that tight solution (the accuracy of each way, not only its agreement with the
 baseline). ``--per-point`` prints one line per point and way: time [LU], thermal iterations, Hertz pressure, sliding
 speed and the operating point, slowest first.
@@ -123,13 +124,14 @@ def _repeated(repeats: int, fn, *args, **kwargs):
 def reference(points, thermal: bool, tol: float) -> list:
     """Every point solved with the current code, both tolerances of the thermal iteration set to ``tol`` (the tight
     reference of the accuracy columns; not timed)."""
-    loop = importlib.import_module("tehl_solver.thermal_loop")
-    old = loop._TOL
+    loop, solve_mod = (importlib.import_module(f"tehl_solver.{m}") for m in ("thermal_loop", "solve"))
+    old = loop._TOL, getattr(solve_mod, "_COARSE_THERMAL_MIN", None)
     loop._TOL = (tol, tol)
+    solve_mod._COARSE_THERMAL_MIN = 10**9  # from the isothermal solution: a path independent of the coarse start
     try:
         return [tehl_solver.solve(c, thermal=thermal, on_failure="nan") for c in points]
     finally:
-        loop._TOL = old
+        loop._TOL, solve_mod._COARSE_THERMAL_MIN = old
 
 
 def per_point(runs: dict, lu: np.ndarray, points) -> str:

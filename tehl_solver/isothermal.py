@@ -318,8 +318,26 @@ def newton_reynolds(
         if status == 2:
             break
         if step < tol and lam == 1.0:
+            if chord and _ACTIVE_CHECK and _wetter(grid, coeffs, P, H, s, cav, tol):
+                lu = None  # the kept active set holds a node that the converged state pressurises: a new matrix
+                continue
             return NewtonOutcome(P, H0, H, it, max(residual, step), True, (lu, s, cav))
     return NewtonOutcome(P, H0, H, it, residual if math.isfinite(residual) else math.inf, False, None)
+
+
+#: chord solves check their kept active set at convergence (:func:`_wetter`)
+_ACTIVE_CHECK = True
+
+
+def _wetter(grid, coeffs, P, H, s, cav, tol: float) -> bool:
+    """Whether the state (P, H) that chord steps with the kept active set ``cav`` (and row scales ``s``) converged to
+    has a cavitated node whose Reynolds defect asks for pressure: s_i R_i > 10 tol max P on a node of ``cav`` (the
+    complementarity condition min(P_i, -s_i R_i) = 0 violated). Chord steps cannot move the cavitation front, so a
+    front kept from an earlier state (a warm start's, or the last settled thermal iteration's) would otherwise stay
+    where it was (upstream of the solution's front: a shorter pressurised film)."""
+    Rres = _reynolds_residual(grid, coeffs, P, H)[3]
+    pmax = max(float(np.max(P)), 1e-12)
+    return bool(np.any(cav & (s * Rres > 10.0 * tol * pmax)))
 
 
 def _lu_solve(lu, rhs):

@@ -79,13 +79,15 @@ def test_a_rejected_anderson_step_keeps_the_robust_pass_off_a_false_convergence(
     tight answer (within the iteration's tolerance). A robust pass whose temperature change never jumps (the point of
     the first test) is the same to the last bit with and without the safeguard."""
     c = Contact(R=0.0027452905853306434, u_e=5.341779615767568, srr=-0.1353759432468229, w=272890.00924408884)
-    reject, tol = thermal_loop._REJECT, thermal_loop._TOL
+    reject, tol, converged_k = thermal_loop._REJECT, thermal_loop._TOL, thermal_loop._CONVERGED_K
     assert reject > 0.0
     monkeypatch.setattr(importlib.import_module("tehl_solver.solve"), "_COARSE_THERMAL_MIN", 10**9)  # the passes
     # from the isothermal solution (the coarse-grid start avoids this false convergence by itself)
     r = solve(c)
     monkeypatch.setattr(thermal_loop, "_REJECT", 0.0)  # the safeguard off
-    old = solve(c)
+    monkeypatch.setattr(thermal_loop, "_CONVERGED_K", float("inf"))  # and the bound on the temperature change at the
+    old = solve(c)  # stop, which avoids this false convergence by itself (the stop followed a jump of dT)
+    monkeypatch.setattr(thermal_loop, "_CONVERGED_K", converged_k)
     monkeypatch.setattr(thermal_loop, "_TOL", tuple(t / 100.0 for t in thermal_loop._TOL))
     tight = solve(c)
     assert old.dT_oil_max - tight.dT_oil_max > 15.0  # the false convergence the safeguard removes
