@@ -19,7 +19,9 @@ takes the robust settings from the first iteration. A caller may retry with ``gr
 
 Thermal iteration: Newton pressure solve (a few chord steps) -> flow across the film (Eyring wall stress,
 velocity, effective viscosity) -> energy equation -> Anderson mixing of the temperatures and Eyring factors,
-until h_c, the peak temperature rise and the traction change by less than 1e-4 (relative) per iteration.
+until h_c, the peak temperature rise and the traction change by less than 1e-4 (relative) per iteration and the
+temperatures by less than 2 K. A cold thermal solve on 241 or more nodes starts from the thermal solution on the
+grid of half its intervals, solved to 3e-3 (``_coarse_thermal``), as from a warm start.
 """
 
 from __future__ import annotations
@@ -100,7 +102,8 @@ class TEHLResult:
     converged : bool
         Whether the solve met its tolerances.
     iterations : int
-        Newton iterations (isothermal) or outer thermal iterations.
+        Newton iterations (isothermal) or outer thermal iterations (of all passes, those of the coarse-grid start
+        included).
     residual : float
         Final relative residual / change [-].
     wall_time : float

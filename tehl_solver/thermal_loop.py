@@ -1,7 +1,8 @@
 """The thermal iteration of a TEHL solve (internal): Newton pressure solves with the generalised Reynolds
 coefficients (a few chord steps) -> flow across the film (Eyring wall stress, velocity, effective viscosity) ->
 energy equation (:mod:`tehl_solver.thermal`) -> Anderson mixing of the temperatures and Eyring factors, until
-h_c, the peak temperature rise and the traction change by less than 1e-4 (relative) per iteration."""
+h_c, the peak temperature rise and the traction change by less than 1e-4 (relative) per iteration and the
+temperatures by less than _CONVERGED_K (2 K)."""
 
 from __future__ import annotations
 
@@ -79,7 +80,11 @@ _REUSE = True
 #: largest temperature change [K] at which settled outputs go to the final solve although the last inner solve
 #: did not meet its tolerance
 _FINAL_DT_K = 0.1
-#: largest temperature change of the last thermal iteration [K] at which the outputs' change may end it
+#: largest temperature change of the last thermal iteration [K] at which the outputs' change may end it: the outputs
+#: (h_c, the peak rise in the pressurised film, the traction) can all change by less than the tolerance in one
+#: iteration while the field still moves by tens of kelvin (a warm start of a 2.1 GPa point stopped so with 19 K per
+#: iteration, h_c 3.9 % off; a robust pass stopped so after a jump of the change, peak rise 64 K against 43 K). The
+#: converged passes of 180 cold starts ended at 0.004 K (median), 0.16 K (95th percentile), 1.8 K (the largest)
 _CONVERGED_K = 2.0
 #: chord steps of the final pressure solve before it falls back to full Newton steps (0: full Newton at once)
 _FINAL_CHORD = 12
