@@ -42,6 +42,13 @@ class _FlatNetwork:
     The optimisers then update one tensor instead of one per layer (Adam's elementwise update and L-BFGS's
     flattened gradient are the same numbers, in a fraction of the calls); the forward pass applies
     ``torch.nn.functional.linear`` to views of the flat tensor, the operations of the layers it replaces.
+
+    :meth:`loss_and_grad` is the mean-squared error and its gradient by a backward pass written out with the
+    kernels that torch's autograd calls for these operations (``AddmmBackward0``: ``grad @ W`` and
+    ``grad^T @ input``, the bias gradient summed over the rows; ``silu_backward`` / ``tanh_backward`` /
+    ``gelu_backward``; ``MeanBackward0`` and ``PowBackward0``: ``(1 / N) * (2 r)``), in the same order, so the
+    gradient is autograd's to the last bit (tests/surrogates/test_mlp.py) without the graph's bookkeeping: on a
+    3 x 64 network and 425 rows 0.6-0.8 of the CPU time of ``loss.backward()`` (benchmarks/bench_mlp_epoch.py).
     """
 
     def __init__(self, torch, seq, activation: str, device, dtype):
@@ -50,24 +57,62 @@ class _FlatNetwork:
         self.shapes = [tuple(p.shape) for p in params]
         self.sizes = [p.numel() for p in params]
         with torch.no_grad():
-            flat = torch.cat([p.detach().reshape(-1) for p in params]).to(device=device, dtype=dtype)
-        self.flat = flat.requires_grad_(True)
-        F = torch.nn.functional
+            self.flat = torch.cat([p.detach().reshape(-1) for p in params]).to(device=device, dtype=dtype)
+        F, aten = torch.nn.functional, torch.ops.aten
+        self._kept: dict = {}
         self.act = {"silu": F.silu, "tanh": torch.tanh,
                     "gelu_tanh": lambda x: F.gelu(x, approximate="tanh")}[activation]
+        # d(activation) as autograd computes it: from the pre-activation z (silu, gelu) or the output a (tanh)
+        self.act_backward = {"silu": lambda g, z, a: aten.silu_backward(g, z),
+                             "tanh": lambda g, z, a: aten.tanh_backward(g, a),
+                             "gelu_tanh": lambda g, z, a: aten.gelu_backward(g, z, approximate="tanh")}[activation]
 
     def unflatten(self, flat):
         """The per-layer tensors (weight, bias, weight, ...) of a flat vector, as views."""
         return [v.view(shape) for v, shape in zip(flat.split(self.sizes), self.shapes, strict=True)]
 
+    def _views(self, name: str, flat):
+        """:meth:`unflatten` of ``flat``, kept while ``flat`` is the same tensor (the optimisers update it in
+        place, and views follow their base)."""
+        kept = self._kept.get(name)
+        if kept is None or kept[0] is not flat:
+            kept = self._kept[name] = (flat, self.unflatten(flat))
+        return kept[1]
+
     def __call__(self, x):
-        params = self.unflatten(self.flat)
+        params = self._views("flat", self.flat)
         last = len(params) // 2 - 1
         for i in range(last + 1):
             x = self.torch.nn.functional.linear(x, params[2 * i], params[2 * i + 1])
             if i < last:
                 x = self.act(x)
         return x
+
+    def loss_and_grad(self, x, y):
+        """``mean((net(x) - y)^2)`` and its gradient with respect to the flat weights, in a buffer that the
+        next call overwrites."""
+        torch = self.torch
+        with torch.no_grad():
+            params = self._views("flat", self.flat)
+            weights, biases = params[0::2], params[1::2]
+            grad = self._kept.get("grad", (None,))[0]
+            if grad is None or grad.dtype != self.flat.dtype or grad.device != self.flat.device:
+                grad = torch.empty_like(self.flat)
+            grads = self._views("grad", grad)
+            inputs, pre = [x], []
+            for W, b in zip(weights[:-1], biases[:-1], strict=True):
+                z = torch.addmm(b, inputs[-1], W.t())
+                pre.append(z)
+                inputs.append(self.act(z))
+            r = torch.addmm(biases[-1], inputs[-1], weights[-1].t()) - y
+            loss = torch.mean(r**2)
+            d = (torch.ones_like(r) / r.numel()) * (2.0 * r)
+            for i in range(len(weights) - 1, -1, -1):
+                torch.mm(d.t(), inputs[i], out=grads[2 * i])
+                torch.sum(d, 0, out=grads[2 * i + 1])
+                if i > 0:
+                    d = self.act_backward(d.mm(weights[i]), pre[i - 1], inputs[i])
+        return loss, grad
 
 
 class _Adam:
@@ -85,11 +130,11 @@ class _Adam:
         self.patience, self.factor, self.min_lr = int(patience), float(factor), float(min_lr)
         self.best, self.n_bad = float("inf"), 0
 
-    def step(self) -> None:
-        """One update from ``param.grad`` (torch's ``_single_tensor_adam`` with betas 0.9, 0.999, eps 1e-8)."""
+    def step(self, grad) -> None:
+        """One update from the gradient ``grad`` (torch's ``_single_tensor_adam`` with betas 0.9, 0.999, eps
+        1e-8)."""
         beta1, beta2 = 0.9, 0.999
         with self.torch.no_grad():
-            grad = self.param.grad
             if self.weight_decay != 0:
                 grad = grad.add(self.param, alpha=self.weight_decay)
             self.n_steps += 1
@@ -342,7 +387,7 @@ class MLP(Surrogate):
         self.lbfgs_steps_ = 0
         if int(self.lbfgs_steps) > 0:
             # a copy: L-BFGS moves net.flat in place, and best_state must keep the best Adam weights
-            net.flat = best_state.to(device=device, dtype=lbfgs_dtype).clone().requires_grad_(True)
+            net.flat = best_state.to(device=device, dtype=lbfgs_dtype).clone()
             if lbfgs_dtype != adam_dtype:
                 data = [torch.as_tensor(a, dtype=lbfgs_dtype, device=device) for a in arrays]
                 with torch.no_grad():
@@ -423,10 +468,7 @@ class MLP(Surrogate):
             starts = range(0, n_train, batch) if batch else [0]
             for s in starts:
                 idx = order[s:s + batch] if batch else slice(None)
-                net.flat.grad = None
-                loss = torch.mean((net(xt[idx]) - yt[idx]) ** 2)
-                loss.backward()
-                opt.step()
+                opt.step(net.loss_and_grad(xt[idx], yt[idx])[1])
             with torch.no_grad():
                 vloss = float(torch.mean((net(xv) - yv) ** 2))
             opt.plateau(vloss)
@@ -445,12 +487,9 @@ class MLP(Surrogate):
         """Full-batch L-BFGS polishing under the same early stopping; the best validation loss and weights."""
         xt, yt, xv, yv = data
 
-        def loss_and_grad(flat):
-            flat.grad = None
-            with torch.enable_grad():
-                loss = torch.mean((net(xt) - yt) ** 2)
-                loss.backward()
-            return float(loss.detach()), flat.grad
+        def loss_and_grad(flat):  # a copy: the line search keeps gradients of several points
+            loss, grad = net.loss_and_grad(xt, yt)
+            return float(loss), grad.clone()
 
         lbfgs = _CompactLBFGS(torch, net.flat, loss_and_grad, history=50)
         stale = 0
