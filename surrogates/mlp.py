@@ -48,7 +48,7 @@ class _FlatNetwork:
     ``grad^T @ input``, the bias gradient summed over the rows; ``silu_backward`` / ``tanh_backward`` /
     ``gelu_backward``; ``MeanBackward0`` and ``PowBackward0``: ``(1 / N) * (2 r)``), in the same order, so the
     gradient is autograd's to the last bit (tests/surrogates/test_mlp.py) without the graph's bookkeeping: on a
-    3 x 64 network and 425 rows 0.6-0.8 of the CPU time of ``loss.backward()`` (benchmarks/bench_mlp_epoch.py).
+    3 x 64 network and 425 rows a Table 1 fit takes about 0.75 of the CPU time (benchmarks/bench_mlp_fits.py).
     """
 
     def __init__(self, torch, seq, activation: str, device, dtype):
@@ -73,7 +73,10 @@ class _FlatNetwork:
 
     def _views(self, name: str, flat):
         """:meth:`unflatten` of ``flat``, kept while ``flat`` is the same tensor (the optimisers update it in
-        place, and views follow their base)."""
+        place, and views follow their base); not kept for a tensor that autograd tracks (its split views may not
+        outlive an in-place update)."""
+        if flat.requires_grad:
+            return self.unflatten(flat)
         kept = self._kept.get(name)
         if kept is None or kept[0] is not flat:
             kept = self._kept[name] = (flat, self.unflatten(flat))

@@ -165,6 +165,7 @@ def test_adam_and_the_plateau_halving_are_torchs_bit_for_bit():
     runs = []
     for ours in (False, True):
         net = _FlatNetwork(torch, seq, "silu", "cpu", torch.float32)
+        net.flat.requires_grad_(True)  # both runs take autograd's gradient
         if ours:
             opt = _Adam(torch, net.flat, 0.05, 1e-4, patience=3)
         else:
@@ -174,7 +175,7 @@ def test_adam_and_the_plateau_halving_are_torchs_bit_for_bit():
         for _ in range(150):
             net.flat.grad = None
             torch.mean((net(x) - y) ** 2).backward()
-            opt.step() if ours else ref.step()
+            opt.step(net.flat.grad) if ours else ref.step()
             with torch.no_grad():
                 metric = float(torch.mean((net(x[::2]) - y[::2]) ** 2))
             opt.plateau(metric) if ours else sched.step(metric)
@@ -183,3 +184,34 @@ def test_adam_and_the_plateau_halving_are_torchs_bit_for_bit():
     assert len(set(runs[0][1])) > 3  # the plateau halving was exercised
     assert runs[0][1] == runs[1][1]
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
+
+
+@pytest.mark.parametrize("activation", ["silu", "tanh", "gelu_tanh"])
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+def test_written_out_backward_pass_is_autograds_bit_for_bit(activation, dtype):
+    # reference: loss.backward() through torch's autograd on the same flat-weight network (the training loop's
+    # gradient before the backward pass was written out); the same kernels in the same order give the same bits
+    import torch
+
+    from surrogates.mlp import _FlatNetwork
+
+    torch.manual_seed(1)
+    widths = [5, 16, 16, 2]
+    layers = []
+    for a, b in zip(widths[:-1], widths[1:], strict=True):
+        layers += [torch.nn.Linear(a, b), torch.nn.Tanh()]
+    dt = getattr(torch, dtype)
+    net = _FlatNetwork(torch, torch.nn.Sequential(*layers[:-1]), activation, "cpu", dt)
+    x, y = torch.randn(37, 5, dtype=dt), torch.randn(37, 2, dtype=dt)
+    for _ in range(2):  # the second call reuses the gradient buffer and the layer views
+        loss, grad = net.loss_and_grad(x, y)
+        ref = net.flat.detach().clone().requires_grad_(True)
+        net_ref = _FlatNetwork(torch, torch.nn.Sequential(*layers[:-1]), activation, "cpu", dt)
+        net_ref.flat = ref
+        ref_loss = torch.mean((net_ref(x) - y) ** 2)
+        ref_loss.backward()
+        assert float(loss) == float(ref_loss.detach())
+        assert torch.equal(grad, ref.grad)
+        assert float(grad.abs().max()) > 0
+        with torch.no_grad():
+            net.flat.sub_(0.1 * grad)  # in place, as the optimisers update it: the kept views follow
