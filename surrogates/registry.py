@@ -36,6 +36,7 @@ temporary file left by a writer that was killed is removed by the next writer.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import io
@@ -129,13 +130,20 @@ def unpack_arrays(blob: bytes) -> dict[str, np.ndarray]:
 # ---------------------------------------------------------------------------------------------- rows
 def library_versions() -> dict[str, str]:
     """Versions of the libraries that fitted a model."""
-    out = {"python": platform.python_version()}
+    return dict(_installed_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_versions() -> tuple[tuple[str, str], ...]:
+    """:func:`library_versions`, read once per process: each read parses seven packages' metadata files (about
+    20 ms of CPU time per saved model), and the installed versions do not change while a process runs."""
+    out = [("python", platform.python_version())]
     for pkg in ("numpy", "scipy", "scikit-learn", "torch", "pandas", "pyarrow", "tribodyn"):
         try:
-            out[pkg] = version(pkg)
+            out.append((pkg, version(pkg)))
         except PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
+            out.append((pkg, "not installed"))
+    return tuple(out)
 
 
 def _content_id(row: dict) -> str:
