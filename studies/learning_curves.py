@@ -31,15 +31,11 @@ import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from surrogates.compare import compare_families, parse_family  # noqa: E402
-from tehl_solver.variables import INPUTS, OUTPUTS  # noqa: E402
+from surrogates.compare import compare_families, parse_family
+from tehl_solver.variables import INPUTS, OUTPUTS
 
 __all__ = ["COLD_FAMILIES", "COLUMNS", "WARM", "curve_sizes", "learning_curve", "merge_curve_parts",
            "plot_learning_curves", "table1_curve_part", "table1_curve_parts", "table1_curves", "write_learning_curves"]
@@ -118,6 +114,11 @@ def learning_curve(pair: str, design: str, X, Y, Xt, Yt, sizes: Sequence[int], f
 
 def plot_learning_curves(table: pd.DataFrame, path: Path, pair: str, target_r2: float | None = None) -> Path:
     """One figure per pair: rows = outputs, columns = 1 - R2, NRMSE, max error / test range; log scales."""
+    import matplotlib  # here, not at the module's import: a process that fits and never plots skips pyplot
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     sub = table[table["pair"] == pair]
     fig, axes = plt.subplots(len(OUTPUTS), 3, figsize=(13, 3.4 * len(OUTPUTS)), squeeze=False)
     styles = {"lhs": "-", "adaptive": "--"}

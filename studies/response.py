@@ -16,16 +16,12 @@ import math
 import time
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from dynamics.periodic import Branch, continuation, shoot, sweep  # noqa: E402
-from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period  # noqa: E402
-from studies.surrogate_models import named_lubrications  # noqa: E402
+from dynamics.periodic import Branch, continuation, shoot, sweep
+from dynamics.steady_state import SpeedFlow, gear_flow, steps_per_period
+from studies.surrogate_models import named_lubrications
 
 __all__ = ["frequency_response", "lubricated_response", "plot_response", "MODES", "SWEEP_OPTIONS"]
 
@@ -190,6 +186,11 @@ def plot_response(table: pd.DataFrame, meshes, path, title: str = "", per_mesh: 
     parts dashed, run-up (^) and run-down (v) markers (hollow grey x where the orbit is unstable: the state there
     is on another attractor), jumps as arrows. The largest over the pair's sets, or (``per_mesh``) one colour per
     mesh. ``path`` may be a file name or a binary file object (PNG)."""
+    import matplotlib  # here, not at the module's import: a process that fits and never plots skips pyplot
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     pairs = list(dict.fromkeys(m.split("/")[0] for m in meshes))
     fig, axes = plt.subplots(len(pairs), 1, figsize=(7, 2.6 * len(pairs)), sharex=True, squeeze=False)
     for ax, pair in zip(axes[:, 0], pairs, strict=True):
