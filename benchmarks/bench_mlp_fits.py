@@ -67,10 +67,11 @@ def _child(data: Path, sizes: list[int]) -> dict:
     import torch  # noqa: F401  (imported before the first fit: its import is not a fit's time)
     from threadpoolctl import threadpool_limits
 
+    import surrogates.mlp
     from doe.dataset import load_dataset
     from studies.table1 import fit_part
 
-    out = {"lu_s": _lu_reference(), "fits": {}}
+    out = {"lu_s": _lu_reference(), "fits": {}, "code": str(Path(surrogates.mlp.__file__).resolve().parents[1])}
     for setting, pair, n in _tasks(sizes):
         folder = data / "datasets" / ("paper" if setting == "paper" else "")
         train = load_dataset(folder / f"{pair}-train-n250-seed20250.parquet")
@@ -111,7 +112,7 @@ def _run_child(tree: Path, data: Path, sizes: list[int]) -> dict:
 def _summary(runs: dict) -> dict:
     base, new = runs["base"], runs["new"]
     out = {"lu_ms_median": 1e3 * statistics.median(r[k] for r in base + new for k in ("lu_s", "lu_s_after")),
-           "fits": {}}
+           "code": {"base": base[0].get("code"), "new": new[0].get("code")}, "fits": {}}
     tot_b = tot_n = 0.0
     for key in base[0]["fits"]:
         cb = statistics.median(r["fits"][key]["cpu_s"] for r in base)
