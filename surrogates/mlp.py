@@ -48,7 +48,7 @@ class _FlatNetwork:
     ``grad^T @ input``, the bias gradient summed over the rows; ``silu_backward`` / ``tanh_backward`` /
     ``gelu_backward``; ``MeanBackward0`` and ``PowBackward0``: ``(1 / N) * (2 r)``), in the same order, so the
     gradient is autograd's to the last bit (tests/surrogates/test_mlp.py) without the graph's bookkeeping: on a
-    3 x 64 network and 425 rows a Table 1 fit takes about 0.75 of the CPU time (benchmarks/bench_mlp_fits.py).
+    3 x 64 network Table 1's twelve MLP fits took 0.74-0.78 of the CPU time (benchmarks/bench_mlp_fits.py).
     """
 
     def __init__(self, torch, seq, activation: str, device, dtype):
