@@ -72,9 +72,10 @@ MAX_PAIRS = 4
 # columns of the per-mesh load counters of the lubricated tables (pair-steps of the recorded window)
 L_INSIDE, L_BELOW, L_ABOVE, L_ENTERING = range(4)
 LOAD_COLUMNS = ("inside", "below", "above", "entering")
-# rows of the float scratch of the lubricated passes (_Compiled.sf)
-S_A, S_P, S_DH, S_Y, S_EH, S_T, S_R, S_K, S_CF, S_X, S_MU, S_DD = range(12)
-N_SCRATCH = 12
+# rows of the float scratch of the lubricated passes (_Compiled.sf): the cell roots' inputs and results, packed
+# (S_A, S_P, S_DH, S_Y, S_EH, S_R by root), and each pair's values by slot m * MAX_PAIRS + j (S_T, S_K, ..., S_PF)
+S_A, S_P, S_DH, S_Y, S_EH, S_T, S_R, S_K, S_CF, S_X, S_MU, S_DD, S_PF = range(13)
+N_SCRATCH = 13
 BOUND = 1e-2  # [m] any displacement beyond this is taken as numerical instability
 # fast-math without the no-NaN / no-Inf assumptions, so that the instability check stays valid
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -152,8 +153,8 @@ class _Compiled(NamedTuple):
     newton: bool  #: the lubricated pairs' reference Newton solve (:func:`_lubricated_pair`) instead of the read
     series: bool = False  #: the read with the cell's root by its series (:func:`_cell_series`, ``"series"``)
     #: scratch of the lubricated pairs' three passes in :func:`_rhs` (:func:`_walk_pair`), rows ``S_*`` by slot
-    #: m * MAX_PAIRS + j, (N_SCRATCH, nm * MAX_PAIRS); and their cells, rows x node, load cell, kind
-    #: (0 no contact, 1 load position fixed, 2 the cell's root), flank, (4, nm * MAX_PAIRS)
+    #: m * MAX_PAIRS + j or by root, (N_SCRATCH, nm * MAX_PAIRS); and their cells, rows x node, load cell, kind
+    #: (0 no contact, 1 load position fixed, 2 + r the cell's root r), flank, (4, nm * MAX_PAIRS)
     sf: np.ndarray | None = None
     si: np.ndarray | None = None
 
@@ -420,12 +421,14 @@ def _cell_series(a, p, dh, y):
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
-def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, c_back, n):
+def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, c_back, n, r, y, eh):
     """The first pass of a lubricated pair in :func:`_rhs`: :func:`_film_solve`'s flank and walk from cell ``n``,
-    its cell's equation a exp(y t) = p + dh t left in the scratch (``sf`` rows ``S_A, S_P, S_DH``, ``si`` rows
-    x node, load cell, kind, flank at ``slot``) for the roots of all pairs in one loop; kind 0: no contact, 1: the
-    load position is fixed (lighter than the first node: t = 0, heavier than the last: t = 1 in the last cell,
-    ``S_T``), 2: the cell's root. The same arithmetic as :func:`_film_solve`."""
+    its cell's equation a exp(y t) = p + dh t (load step y = dlw, ``eh`` = exp(y / 2)) left in the scratch for the
+    roots of all pairs in one loop, packed: root ``r`` in column r of ``sf`` rows ``S_A, S_P, S_DH, S_Y, S_EH``;
+    ``si`` rows x node, load cell, kind, flank at ``slot``; kind 0: no contact, 1: the load position is fixed
+    (lighter than the first node: t = 0, heavier than the last: t = 1 in the last cell; ``S_PF``, ``S_T`` at
+    ``slot``), 2 + r: the cell's root r. Returns the next root's column (r + 1 after a root, else r). The same
+    arithmetic as :func:`_film_solve`."""
     si[0, slot] = i
     h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
     flank = 1
@@ -435,7 +438,7 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
         c0 = c_back
         if c0 + h_n <= 0.0:
             si[2, slot] = 0
-            return
+            return r
     si[3, slot] = flank
     kinv = 1.0 / k
     top = nw - 1
@@ -448,9 +451,7 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
             n += b0 + (b0 & b1) - 1
             h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
             h_up = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
-            si[1, slot], si[2, slot] = n, 2
-            sf[S_A, slot], sf[S_P, slot], sf[S_DH, slot] = fnode[m, n] * kinv, c0 + h_n, h_up - h_n
-            return
+            return _root_inputs(sf, si, slot, r, n, fnode[m, n] * kinv, c0 + h_n, h_up - h_n, y, eh)
     if n > 0:
         h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
     while n > 0 and fnode[m, n] * kinv - h_n > c0:
@@ -458,8 +459,8 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
         h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
     if fnode[m, n] * kinv - h_n > c0:  # lighter than the first node: the film of w_0
         si[1, slot], si[2, slot] = 0, 1
-        sf[S_P, slot], sf[S_DH, slot], sf[S_T, slot] = c0 + h_n, 0.0, 0.0
-        return
+        sf[S_PF, slot], sf[S_T, slot] = c0 + h_n, 0.0
+        return r
     h_up = h_n
     while n < top:
         h_up = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
@@ -469,17 +470,26 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
         h_n = h_up
     if n == top:  # heavier than the last node: the film of the heaviest load
         si[1, slot], si[2, slot] = max(top - 1, 0), 1
-        sf[S_P, slot], sf[S_DH, slot], sf[S_T, slot] = c0 + h_n, 0.0, 1.0 if top > 0 else 0.0
-        return
-    si[1, slot], si[2, slot] = n, 2
-    sf[S_A, slot], sf[S_P, slot], sf[S_DH, slot] = fnode[m, n] * kinv, c0 + h_n, h_up - h_n
+        sf[S_PF, slot], sf[S_T, slot] = c0 + h_n, 1.0 if top > 0 else 0.0
+        return r
+    return _root_inputs(sf, si, slot, r, n, fnode[m, n] * kinv, c0 + h_n, h_up - h_n, y, eh)
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _root_inputs(sf, si, slot, r, n, a, p, dh, y, eh):
+    """Root r's equation a exp(y t) = p + dh t of the pair at ``slot`` (load cell n) into the packed scratch;
+    returns r + 1."""
+    si[1, slot], si[2, slot] = n, 2 + r
+    sf[S_A, r], sf[S_P, r], sf[S_DH, r], sf[S_Y, r], sf[S_EH, r] = a, p, dh, y, eh
+    return r + 1
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _cell_roots(sf, count, series):
-    """The second pass: the cell roots of slots 0..count-1 of the scratch (:func:`_walk_pair`) in one loop
-    without branches, so that the roots of different pairs overlap (each alone waits on its square root,
-    exponential and divisions); empty and fixed slots hold finite inputs and are not read."""
+    """The second pass: the cell roots 0..count-1 of the packed scratch (:func:`_walk_pair`) in one loop without
+    branches, so that the roots of different pairs overlap (each alone waits on its square root, exponential and
+    divisions) and the compiler vectorises it (4 roots per AVX2 instruction; ``count`` a multiple of 4: the columns
+    past the pairs' roots hold finite inputs of earlier evaluations or of :func:`_scratch` and are not read)."""
     if series:
         for r in range(count):
             sf[S_R, r] = _cell_series(sf[S_A, r], sf[S_P, r], sf[S_DH, r], sf[S_Y, r])
@@ -580,10 +590,11 @@ def _mesh_deflection(m, t, q, v, hidx, hval, nh, doff):
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
-def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell):
+def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, r):
     """The first pass of :func:`_rhs` over the pairs of lubricated mesh m (the read) at mesh phase ph, deflection
     d [m] and rate dd [m/s]: each pair's tooth stiffness, profile modification and x cell, and its walk
-    (:func:`_walk_pair`) into the scratch ``s_.sf``, ``s_.si``; a pair past the path of contact gets no load."""
+    (:func:`_walk_pair`) into the scratch ``s_.sf``, ``s_.si``, its root (if any) at column ``r`` and on; a pair
+    past the path of contact gets no load. Returns the next root's column."""
     prm, ktab, rtab, mutab, wgrid, fexp = s_.prm, s_.ktab, s_.rtab, s_.mutab, s_.wgrid, s_.fexp
     sf, si = s_.sf, s_.si
     nx = ktab.shape[1]
@@ -604,17 +615,20 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell):
             n0 = wcell[m, j]
         else:
             n0 = _start_cell(wstate[m, j], wgrid[m, 0], fexp, m, nw - 1)
-        _walk_pair(sf, si, slot, s_.film, s_.fh0, s_.fnode, tm, m, ci, ci1, cf, nw, k, d - hb - e, -d - hb - e, n0)
+        r = _walk_pair(sf, si, slot, s_.film, s_.fh0, s_.fnode, tm, m, ci, ci1, cf, nw, k, d - hb - e, -d - hb - e,
+                       n0, r, wgrid[m, 1], fexp[m, 0])
         sf[S_K, slot], sf[S_CF, slot], sf[S_X, slot] = k, cf, x
         sf[S_MU, slot], sf[S_DD, slot] = _interp(mutab, m, x, x0, dx, nx), dd
-        sf[S_Y, slot], sf[S_EH, slot] = wgrid[m, 1], fexp[m, 0]
+    return r
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
     """The third pass of :func:`_rhs` over the lubricated meshes (the read): each pair's spring force at its cell's
     root (:func:`_walk_pair`, :func:`_cell_roots`), its film reads, contact force and friction; the mesh forces
-    and their generalised forces. The same arithmetic as :func:`_film_solve` and the pair loop."""
+    and their generalised forces. The same arithmetic as :func:`_film_solve` and the pair loop, except that a
+    mesh's friction forces are summed over its pairs (their sum and their moment in x) before they are spread
+    over the DOFs, with its contact force, in one loop."""
     hidx, hval, g0, g1, prm = s_.hidx, s_.hval, s_.g0, s_.g1, s_.prm
     film, fmap, fexp, wgrid, sf, si = s_.film, s_.fmap, s_.fexp, s_.wgrid, s_.sf, s_.si
     nh = hidx.shape[1]
@@ -624,6 +638,8 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
         width = prm[m, P_WIDTH]
         tm, nw = fmap[m], int(wgrid[m, 2])
         total = 0.0
+        fs = 0.0  # the friction forces' sum [N] and moment in x [N m]
+        fx = 0.0
         for j in range(int(prm[m, P_NPAIR])):
             slot = m * MAX_PAIRS + j
             kind = si[2, slot]
@@ -633,8 +649,12 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
             ci, n, flank = si[0, slot], si[1, slot], si[3, slot]
             ci1 = ci + 1 if ci + 1 < film.shape[1] else ci
             cf, k = sf[S_CF, slot], sf[S_K, slot]
-            g = sf[S_R, slot] if kind == 2 else sf[S_T, slot]
-            spring = k * (sf[S_P, slot] + sf[S_DH, slot] * g)
+            if kind >= 2:  # root kind - 2 of the packed scratch
+                g = sf[S_R, kind - 2]
+                spring = k * (sf[S_P, kind - 2] + sf[S_DH, kind - 2] * g)
+            else:  # a fixed load position: the clamped film, dh = 0
+                g = sf[S_T, slot]
+                spring = k * sf[S_PF, slot]
             fw = _film_at(film, tm, ci, ci1, cf, n, g, nw, 2)
             w = wstate[m, j]
             f = _pair_force(spring, flank, _film_at(film, tm, ci, ci1, cf, n, g, nw, 1), k, sf[S_DD, slot], w, fexp,
@@ -642,14 +662,12 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
             wnew[m, j] = spring / width
             total += f
             if f != 0.0:
-                x = sf[S_X, slot]
                 ff = sf[S_MU, slot] * abs(f) + fw * width
-                if ff != 0.0:
-                    for p in range(nh):
-                        acc[hidx[m, p]] += ff * (g0[m, p] + x * g1[m, p])
+                fs += ff
+                fx += ff * sf[S_X, slot]
         force[m] = total
         for p in range(nh):
-            acc[hidx[m, p]] -= total * hval[m, p]
+            acc[hidx[m, p]] += fs * g0[m, p] + fx * g1[m, p] - total * hval[m, p]
 
 
 
@@ -667,7 +685,8 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
     ktab, rtab, mutab, wgrid = s_.ktab, s_.rtab, s_.mutab, s_.wgrid
     fexp, sf = s_.fexp, s_.sf
     load_dof = s_.load_dof
-    count = 0  # the lubricated pairs' slots in the scratch (the read: _read_walks)
+    count = 0  # the lubricated pairs' cell roots in the scratch (the read: _read_walks)
+    read = False  # some mesh is read (then the roots and forces follow)
     nd = q.size
     nm = hidx.shape[0]
     nh = hidx.shape[1]
@@ -699,8 +718,8 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
             x0 = prm[m, P_X0]
             dx = prm[m, P_DX]
             if lub and not s_.newton:  # the read's first pass; the roots and forces follow (_lubricated_forces)
-                _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell)
-                count = (m + 1) * MAX_PAIRS
+                count = _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, count)
+                read = True
                 continue
             for j in range(int(prm[m, P_NPAIR])):
                 s = (ph + j) * pitch
@@ -728,8 +747,9 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
         force[m] = total
         for p in range(nh):
             acc[hidx[m, p]] -= total * hval[m, p]
-    if count > 0:
-        _cell_roots(sf, count, s_.series)
+    if read:
+        if count > 0:
+            _cell_roots(sf, (count + 3) & -4, s_.series)  # whole vectors: count rounded up to a multiple of 4
         _lubricated_forces(s_, wstate, acc, force, wnew, sqtab)
     for i in range(nd):
         acc[i] *= minv[i]
@@ -1027,8 +1047,8 @@ def _compile(arrays: KernelArrays) -> _Compiled:
 
 
 def _scratch(nm: int) -> np.ndarray:
-    """The float scratch of :func:`_rhs`'s lubricated passes, with the root's inputs of an empty slot (a = p = 1,
-    dh = 0, y = 0.1: t = 0, finite)."""
+    """The float scratch of :func:`_rhs`'s lubricated passes, with the root's inputs of an empty column (a = p = 1,
+    dh = 0, y = 0.1: t = 0, finite); its nm * MAX_PAIRS columns are a multiple of 4 (:func:`_cell_roots`)."""
     sf = np.zeros((N_SCRATCH, nm * MAX_PAIRS))
     sf[S_A], sf[S_P], sf[S_Y], sf[S_EH] = 1.0, 1.0, 0.1, math.exp(0.05)
     return sf
