@@ -9,6 +9,7 @@ bracket; the independent check is scipy's brentq on the same piecewise film (xto
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -212,3 +213,67 @@ def test_the_roots_exponential_is_the_librarys_to_rounding():
     assert err.max() < 6e-15
     small = np.abs(u) <= 0.2  # the default grids: y = 0.16
     assert err[small].max() < 1e-15
+
+
+def test_the_packed_read_equals_the_newton_reference_on_random_states(default_gearbox, stand_in):
+    # the kernel's read (its cell roots packed: only the pairs in contact inside the load grid have one) against
+    # the reference path (_lubricated_pair_newton in the kernel's pair loop) on states of a run scaled by s: s < 0
+    # puts the meshes on their back flanks, s = 0.05 opens them (contact loss), s = 8 loads them above the grid's
+    # last node; the same tables on a grid that starts 300 times heavier put loads below its first node; the
+    # previous loads (the walk's start) drawn at random between none and twice the grid's heaviest load. Mesh
+    # forces within the reference's tolerance (1e-5 of its bracket per pair: 2e-5 of the force allowed, as above),
+    # the carried loads likewise.
+    system = build_system(default_gearbox, 3000.0, 100.0, lubrication=stand_in)
+    geo = system.geometry
+    omega_c, f_mesh = geo.carrier_speeds(3000.0)["carrier"], geo.mesh_frequency(3000.0)
+    arrays, q0 = kernel_input(system, 100.0, omega_c, f_mesh, 0.01)
+    dt, *_ = time_grid(system.model, omega_c, f_mesh, 0.01, 0.0, 48, 10, 48)
+    Q, V, _, _ = run_kernel(arrays, q0, np.zeros_like(q0), dt, 400, 300, 10)
+    rng = np.random.default_rng(20)
+    seen = {"back": 0, "open": 0, "below": 0, "above": 0, "inside": 0}
+    worst_force = worst_load = 0.0
+    shifted = arrays._replace(wgrid=arrays.wgrid * [300.0, 1.0, 1.0])
+    for k, s, read in itertools.product(range(Q.shape[0]), (-1.0, 0.05, 1.0, 8.0), (arrays, shifted)):
+        reference = read._replace(contact_solve="newton")
+        w_lo = read.wgrid[:, :1]
+        w_hi = w_lo * np.exp(read.wgrid[:, 1:2] * (read.wgrid[:, 2:] - 1))
+        t = (300 + 10 * k) * dt
+        w = rng.uniform(0.0, 2.0, (len(w_lo), 4)) * w_hi * (rng.random((len(w_lo), 4)) < 0.8)
+        _, f_read, w_read = kernel_force(read, s * Q[k], s * V[k], t, wstate=w)
+        _, f_newton, w_newton = kernel_force(reference, s * Q[k], s * V[k], t, wstate=w)
+        worst_force = max(worst_force, float(np.max(np.abs(f_read - f_newton) / np.maximum(np.abs(f_newton), 1.0))))
+        worst_load = max(worst_load, float(np.max(np.abs(w_read - w_newton) / np.maximum(w_newton, 1.0))))
+        np.testing.assert_array_equal(w_read == 0.0, w_newton == 0.0)  # the same pairs in contact
+        on = w_newton > 0.0
+        seen["back"] += int(np.count_nonzero(f_newton < 0.0))
+        seen["open"] += int(np.count_nonzero(f_newton == 0.0))
+        seen["below"] += int(np.count_nonzero(on & (w_newton < w_lo)))
+        seen["above"] += int(np.count_nonzero(w_newton > w_hi))
+        seen["inside"] += int(np.count_nonzero(on & (w_newton >= w_lo) & (w_newton <= w_hi)))
+    assert min(seen.values()) > 10, seen  # every case occurred
+    assert worst_force <= 2e-5
+    assert worst_load <= 2e-5
+
+
+def test_the_load_counters_of_the_read_equal_the_newton_reference(default_gearbox, stand_in):
+    # loads outside the table are counted as before: the stand-in's tables on a grid of 9 loads from 100 times
+    # its lightest (22.9 to 82.7 kN/m; the run's loads 10-104 kN/m) put pair-steps of a run at 3000 rpm / 100 N m
+    # below and above the grid; the read's counters (and the extreme loads queried) equal the Newton reference's
+    system = build_system(default_gearbox, 3000.0, 100.0, lubrication=stand_in)
+    geo = system.geometry
+    omega_c, f_mesh = geo.carrier_speeds(3000.0)["carrier"], geo.mesh_frequency(3000.0)
+    arrays, q0 = kernel_input(system, 100.0, omega_c, f_mesh, 0.01)
+    arrays = arrays._replace(wgrid=np.column_stack([100.0 * arrays.wgrid[:, 0], arrays.wgrid[:, 1],
+                                                    np.full(len(arrays.wgrid), 9.0)]))
+    dt, *_ = time_grid(system.model, omega_c, f_mesh, 0.01, 0.0, 48, 10, 48)
+    result = {}
+    for solve in ("read", "newton"):
+        counts = np.zeros((arrays.H.shape[0], 4), dtype=np.int64)
+        extremes = np.tile([np.inf, 0.0], (arrays.H.shape[0], 1))
+        run_kernel(arrays._replace(contact_solve=solve), q0, np.zeros_like(q0), dt, 2000, 500, 10,
+                   load_counts=counts, load_extremes=extremes)
+        result[solve] = counts, extremes
+    np.testing.assert_array_equal(result["read"][0], result["newton"][0])
+    np.testing.assert_allclose(result["read"][1], result["newton"][1], rtol=2e-5)
+    below, above = result["read"][0][:, 1:3].sum(axis=0)
+    assert below > 0 and above > 0
