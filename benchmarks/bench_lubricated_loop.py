@@ -13,7 +13,8 @@ of the two paths' mesh forces, and one 242 x 242 ``scipy.linalg.lu_factor`` as t
 ``DIR/dynamics/integrate.py`` (numpy and numba only) is loaded beside this one, and its ``run_kernel`` integrates the
 same kernel arrays (dry and lubricated read, from :func:`dynamics.simulate.kernel_input`), interleaved with this
 tree's: the ratios new / baseline of both loops, CPU time of the integration (one thread: less sensitive to a
-loaded machine than wall time), and the largest difference of the mesh forces of the two trees. The script puts
+loaded machine than wall time; the trees take turns in running first), and the largest difference of the mesh
+forces of the two trees. The script puts
 its own checkout first on ``sys.path`` (run from a worktree, it measures that worktree's code, not an installed copy).
 Usage: ``.venv/bin/python benchmarks/bench_lubricated_loop.py [--repeats 7] [--duration 0.2] [--base DIR]``.
 """
@@ -123,7 +124,9 @@ def _against_base(gearbox, lubricated, args) -> dict:
     forces = {}
     for repeat in range(args.repeats + 1):  # the first round compiles (or loads the cached kernels)
         for loop, (arrays, q0, dt, n_steps, n_skip, stride) in runs.items():
-            for tree, kernel in kernels.items():
+            # the trees take turns in running first: with a fixed order, on a loaded machine, the tree that always ran
+            # first had a dry loop 1.29x slower than the other in one run, which runs in shuffled order did not show
+            for tree, kernel in list(kernels.items())[::1 if repeat % 2 else -1]:
                 nm = arrays.H.shape[0]
                 counts = np.zeros((nm, len(LOAD_COLUMNS)), dtype=np.int64)
                 t0 = time.thread_time()
