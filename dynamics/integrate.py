@@ -599,7 +599,7 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, r):
     sf, si = s_.sf, s_.si
     nx = ktab.shape[1]
     hb, x0, dx = prm[m, P_HB], prm[m, P_X0], prm[m, P_DX]
-    tm, nw = s_.fmap[m], int(wgrid[m, 2])
+    tm, nw = max(s_.fmap[m], 0), int(wgrid[m, 2])  # indices known >= 0: no wrap-around code for negative ones
     for j in range(int(prm[m, P_NPAIR])):
         slot = m * MAX_PAIRS + j
         s = (ph + j) * prm[m, P_PITCH]
@@ -611,6 +611,7 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, r):
         k = _interp(ktab, m, x, x0, dx, nx)
         e = _interp(rtab, m, x, x0, dx, nx)
         ci, ci1, cf = _cell(x, x0, dx, nx)
+        ci, ci1 = max(ci, 0), max(ci1, 0)  # (they are)
         if wcell is not None:
             n0 = wcell[m, j]
         else:
@@ -636,7 +637,7 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
         if prm[m, P_KCONST] > 0.0 or prm[m, P_LUB] <= 0.0:
             continue
         width = prm[m, P_WIDTH]
-        tm, nw = fmap[m], int(wgrid[m, 2])
+        tm, nw = max(fmap[m], 0), int(wgrid[m, 2])  # indices known >= 0: no wrap-around code for negative ones
         total = 0.0
         fs = 0.0  # the friction forces' sum [N] and moment in x [N m]
         fx = 0.0
@@ -646,7 +647,7 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
             if kind == 0:  # past the path of contact or not in contact
                 wnew[m, j] = 0.0
                 continue
-            ci, n, flank = si[0, slot], si[1, slot], si[3, slot]
+            ci, n, flank = max(si[0, slot], 0), max(si[1, slot], 0), si[3, slot]
             ci1 = ci + 1 if ci + 1 < film.shape[1] else ci
             cf, k = sf[S_CF, slot], sf[S_K, slot]
             if kind >= 2:  # root kind - 2 of the packed scratch
