@@ -608,10 +608,10 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, r):
             si[2, slot] = 0
             continue
         x = prm[m, P_XS] + s
-        k = _interp(ktab, m, x, x0, dx, nx)
-        e = _interp(rtab, m, x, x0, dx, nx)
         ci, ci1, cf = _cell(x, x0, dx, nx)
         ci, ci1 = max(ci, 0), max(ci1, 0)  # (they are)
+        k = ktab[m, ci] * (1 - cf) + ktab[m, ci1] * cf  # the values of _interp
+        e = rtab[m, ci] * (1 - cf) + rtab[m, ci1] * cf
         if wcell is not None:
             n0 = wcell[m, j]
         else:
@@ -619,7 +619,7 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, r):
         r = _walk_pair(sf, si, slot, s_.film, s_.fh0, s_.fnode, tm, m, ci, ci1, cf, nw, k, d - hb - e, -d - hb - e,
                        n0, r, wgrid[m, 1], fexp[m, 0])
         sf[S_K, slot], sf[S_CF, slot], sf[S_X, slot] = k, cf, x
-        sf[S_MU, slot], sf[S_DD, slot] = _interp(mutab, m, x, x0, dx, nx), dd
+        sf[S_MU, slot], sf[S_DD, slot] = mutab[m, ci] * (1 - cf) + mutab[m, ci1] * cf, dd
     return r
 
 
