@@ -440,31 +440,35 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
             si[2, slot] = 0
             return r
     si[3, slot] = flank
-    kinv = 1.0 / k
     top = nw - 1
     if 0 < n < top - 1:  # the walk's usual end, a cell below, this one or one above, without branches
-        b0 = int(fnode[m, n] * kinv - (film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f) <= c0)
-        b1 = int(fnode[m, n + 1] * kinv - (film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f) <= c0)
-        b2 = int(fnode[m, n + 2] * kinv - (film[tm, i, n + 2, 0] * (1 - f) + film[tm, i1, n + 2, 0] * f) <= c0)
-        bm = int(fnode[m, n - 1] * kinv - (film[tm, i, n - 1, 0] * (1 - f) + film[tm, i1, n - 1, 0] * f) <= c0)
+        hm = film[tm, i, n - 1, 0] * (1 - f) + film[tm, i1, n - 1, 0] * f
+        h0 = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
+        h1 = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
+        h2 = film[tm, i, n + 2, 0] * (1 - f) + film[tm, i1, n + 2, 0] * f
+        bm = int(fnode[m, n - 1] <= k * (c0 + hm))
+        b0 = int(fnode[m, n] <= k * (c0 + h0))
+        b1 = int(fnode[m, n + 1] <= k * (c0 + h1))
+        b2 = int(fnode[m, n + 2] <= k * (c0 + h2))
         if ((b0 & (1 - (b1 & b2))) | (bm & (1 - b0))) != 0:
-            n += b0 + (b0 & b1) - 1
-            h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
-            h_up = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
-            return _root_inputs(sf, si, slot, r, n, fnode[m, n] * kinv, c0 + h_n, h_up - h_n, y, eh)
+            step = b0 + (b0 & b1) - 1  # the cell n - 1, n or n + 1; its nodes' films without reading them again
+            h_n = hm if step < 0 else (h0 if step == 0 else h1)
+            h_up = h0 if step < 0 else (h1 if step == 0 else h2)
+            return _root_inputs(sf, si, slot, r, n + step, fnode[m, n + step], k * (c0 + h_n), k * (h_up - h_n),
+                                y, eh)
     if n > 0:
         h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
-    while n > 0 and fnode[m, n] * kinv - h_n > c0:
+    while n > 0 and fnode[m, n] > k * (c0 + h_n):
         n -= 1
         h_n = film[tm, i, n, 0] * (1 - f) + film[tm, i1, n, 0] * f
-    if fnode[m, n] * kinv - h_n > c0:  # lighter than the first node: the film of w_0
+    if fnode[m, n] > k * (c0 + h_n):  # lighter than the first node: the film of w_0
         si[1, slot], si[2, slot] = 0, 1
         sf[S_PF, slot], sf[S_T, slot] = c0 + h_n, 0.0
         return r
     h_up = h_n
     while n < top:
         h_up = film[tm, i, n + 1, 0] * (1 - f) + film[tm, i1, n + 1, 0] * f
-        if fnode[m, n + 1] * kinv - h_up > c0:
+        if fnode[m, n + 1] > k * (c0 + h_up):
             break
         n += 1
         h_n = h_up
@@ -472,7 +476,7 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
         si[1, slot], si[2, slot] = max(top - 1, 0), 1
         sf[S_PF, slot], sf[S_T, slot] = c0 + h_n, 1.0 if top > 0 else 0.0
         return r
-    return _root_inputs(sf, si, slot, r, n, fnode[m, n] * kinv, c0 + h_n, h_up - h_n, y, eh)
+    return _root_inputs(sf, si, slot, r, n, fnode[m, n], k * (c0 + h_n), k * (h_up - h_n), y, eh)
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
@@ -637,6 +641,7 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
         if prm[m, P_KCONST] > 0.0 or prm[m, P_LUB] <= 0.0:
             continue
         width = prm[m, P_WIDTH]
+        inv_width = 1.0 / width
         tm, nw = max(fmap[m], 0), int(wgrid[m, 2])  # indices known >= 0: no wrap-around code for negative ones
         total = 0.0
         fs = 0.0  # the friction forces' sum [N] and moment in x [N m]
@@ -650,9 +655,9 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
             ci, n, flank = max(si[0, slot], 0), max(si[1, slot], 0), si[3, slot]
             ci1 = ci + 1 if ci + 1 < film.shape[1] else ci
             cf, k = sf[S_CF, slot], sf[S_K, slot]
-            if kind >= 2:  # root kind - 2 of the packed scratch
+            if kind >= 2:  # root kind - 2 of the packed scratch (its equation times k: F_n exp(y t) = k (p + dh t))
                 g = sf[S_R, kind - 2]
-                spring = k * (sf[S_P, kind - 2] + sf[S_DH, kind - 2] * g)
+                spring = sf[S_P, kind - 2] + sf[S_DH, kind - 2] * g
             else:  # a fixed load position: the clamped film, dh = 0
                 g = sf[S_T, slot]
                 spring = k * sf[S_PF, slot]
@@ -660,7 +665,7 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
             w = wstate[m, j]
             f = _pair_force(spring, flank, _film_at(film, tm, ci, ci1, cf, n, g, nw, 1), k, sf[S_DD, slot], w, fexp,
                             sqtab, prm, m, ci, ci1, cf, n + g, nw)
-            wnew[m, j] = spring / width
+            wnew[m, j] = spring * inv_width
             total += f
             if f != 0.0:
                 ff = sf[S_MU, slot] * abs(f) + fw * width
