@@ -423,12 +423,15 @@ def _cell_series(a, p, dh, y):
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, c_back, n, r, y, eh):
     """The first pass of a lubricated pair in :func:`_rhs`: :func:`_film_solve`'s flank and walk from cell ``n``,
-    its cell's equation a exp(y t) = p + dh t (load step y = dlw, ``eh`` = exp(y / 2)) left in the scratch for the
-    roots of all pairs in one loop, packed: root ``r`` in column r of ``sf`` rows ``S_A, S_P, S_DH, S_Y, S_EH``;
-    ``si`` rows x node, load cell, kind, flank at ``slot``; kind 0: no contact, 1: the load position is fixed
-    (lighter than the first node: t = 0, heavier than the last: t = 1 in the last cell; ``S_PF``, ``S_T`` at
-    ``slot``), 2 + r: the cell's root r. Returns the next root's column (r + 1 after a root, else r). The same
-    arithmetic as :func:`_film_solve`."""
+    its cell's equation times k, F_n exp(y t) = k (c0 + h_n) + k (h_(n+1) - h_n) t (load step y = dlw, ``eh`` =
+    exp(y / 2); the root t is that of :func:`_film_solve`'s equation, whose terms it scales by k) left in the scratch
+    for the roots of all pairs in one loop, packed: root ``r`` in column r of ``sf`` rows ``S_A, S_P, S_DH, S_Y,
+    S_EH`` (a = F_n, p, dh); ``si`` rows x node, load cell, kind, flank at ``slot``; kind 0: no contact, 1: the load
+    position is fixed (lighter than the first node: t = 0, heavier than the last: t = 1 in the last cell; c0 + h_n
+    in ``S_PF``, t in ``S_T`` at ``slot``), 2 + r: the cell's root r. Returns the next root's column (r + 1 after a
+    root, else r). The walk of :func:`_film_solve` with its tests F_n / k - h_n <= c0 multiplied by k (no division),
+    so the same cell except where a node's test is within rounding of equality (where both cells give the same
+    force)."""
     si[0, slot] = i
     h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
     flank = 1
@@ -481,8 +484,8 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _root_inputs(sf, si, slot, r, n, a, p, dh, y, eh):
-    """Root r's equation a exp(y t) = p + dh t of the pair at ``slot`` (load cell n) into the packed scratch;
-    returns r + 1."""
+    """Root r's equation a exp(y t) = p + dh t of the pair at ``slot`` (load cell n) into the packed scratch
+    (:func:`_walk_pair`); returns r + 1."""
     si[1, slot], si[2, slot] = n, 2 + r
     sf[S_A, r], sf[S_P, r], sf[S_DH, r], sf[S_Y, r], sf[S_EH, r] = a, p, dh, y, eh
     return r + 1
@@ -631,7 +634,7 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, r):
 def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
     """The third pass of :func:`_rhs` over the lubricated meshes (the read): each pair's spring force at its cell's
     root (:func:`_walk_pair`, :func:`_cell_roots`), its film reads, contact force and friction; the mesh forces
-    and their generalised forces. The same arithmetic as :func:`_film_solve` and the pair loop, except that a
+    and their generalised forces. The equations of :func:`_film_solve` and the pair loop, except that a
     mesh's friction forces are summed over its pairs (their sum and their moment in x) before they are spread
     over the DOFs, with its contact force, in one loop."""
     hidx, hval, g0, g1, prm = s_.hidx, s_.hval, s_.g0, s_.g1, s_.prm
@@ -655,7 +658,7 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
             ci, n, flank = max(si[0, slot], 0), max(si[1, slot], 0), si[3, slot]
             ci1 = ci + 1 if ci + 1 < film.shape[1] else ci
             cf, k = sf[S_CF, slot], sf[S_K, slot]
-            if kind >= 2:  # root kind - 2 of the packed scratch (its equation times k: F_n exp(y t) = k (p + dh t))
+            if kind >= 2:  # root kind - 2 of the packed scratch (its p and dh are times k: the spring force at t)
                 g = sf[S_R, kind - 2]
                 spring = sf[S_P, kind - 2] + sf[S_DH, kind - 2] * g
             else:  # a fixed load position: the clamped film, dh = 0
