@@ -694,8 +694,7 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
     ktab, rtab, mutab, wgrid = s_.ktab, s_.rtab, s_.mutab, s_.wgrid
     fexp, sf = s_.fexp, s_.sf
     load_dof = s_.load_dof
-    count = 0  # the lubricated pairs' cell roots in the scratch (the read: _read_walks)
-    read = False  # some mesh is read (then the roots and forces follow)
+    count = -1  # the lubricated pairs' cell roots in the scratch (the read: _read_walks); -1: no mesh is read
     nd = q.size
     nm = hidx.shape[0]
     nh = hidx.shape[1]
@@ -727,8 +726,7 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
             x0 = prm[m, P_X0]
             dx = prm[m, P_DX]
             if lub and not s_.newton:  # the read's first pass; the roots and forces follow (_lubricated_forces)
-                count = _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, count)
-                read = True
+                count = _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell, max(count, 0))
                 continue
             for j in range(int(prm[m, P_NPAIR])):
                 s = (ph + j) * pitch
@@ -756,9 +754,8 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
         force[m] = total
         for p in range(nh):
             acc[hidx[m, p]] -= total * hval[m, p]
-    if read:
-        if count > 0:
-            _cell_roots(sf, (count + 3) & -4, s_.series)  # whole vectors: count rounded up to a multiple of 4
+    if count >= 0:
+        _cell_roots(sf, (count + 3) & -4, s_.series)  # whole vectors: count rounded up to a multiple of 4
         _lubricated_forces(s_, wstate, acc, force, wnew, sqtab)
     for i in range(nd):
         acc[i] *= minv[i]
