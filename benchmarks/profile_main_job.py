@@ -19,7 +19,11 @@ folder ``--out`` is then only read). Reported (JSON on stdout and ``DIR/profile.
   CPU time as the system counts it;
 - ``oracle``: per dataset of Table 1, the points and the sum of their ``wall_time`` (one thread: CPU);
 - ``fits``: Table 1's fit time per setting, family and pair (``fit_time_s``), and the learning curves' per size;
-- ``machine``: one 242 x 242 ``scipy.linalg.lu_factor`` (median of 50), the reference beside the seconds.
+- ``machine``: one 242 x 242 ``scipy.linalg.lu_factor`` (median of 50), the reference beside the seconds;
+- ``compilations`` (with ``--compile-log``): every numba compilation of the job's processes
+  (``benchmarks/compile_log/sitecustomize.py``), summed per process and per kernel: versions (distinct argument
+  types), CPU time, and the kernels compiled in more than one process (the same version twice: work a shared
+  cache would have saved, e.g. two workers compiling a kernel at the same time).
 """
 
 from __future__ import annotations
@@ -52,6 +56,11 @@ def run_traced(out: Path, trace: Path, args) -> float:
            "MKL_NUM_THREADS": "1",
            "NUMBA_CACHE_DIR": str(args.numba_cache or out.with_name(out.name + "-numba-cache")),
            "TRIBODYN_JOB_TRACE": str(trace)}
+    if getattr(args, "compile_log", False):
+        log = trace.with_name("compile.jsonl")
+        log.unlink(missing_ok=True)
+        env |= {"PYTHONPATH": f"{HERE}{os.pathsep}{HERE / 'benchmarks' / 'compile_log'}",
+                "TRIBODYN_COMPILE_LOG": str(log)}
     trace.unlink(missing_ok=True)
     t = time.perf_counter()
     with open(out.with_name(out.name + ".log"), "w") as fh:
@@ -100,6 +109,27 @@ def summarise_trace(entries: list[dict]) -> dict:
             "kinds": kind_rows, "workers": workers, "table1_jobs": table1}
 
 
+def compile_account(log: Path) -> dict | None:
+    """Per process and per kernel the compilations of a ``--compile-log`` run (None without its log)."""
+    if not log.exists():
+        return None
+    rows = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    per_pid, per_kernel = defaultdict(float), defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        per_pid[str(r["pid"])] += r["cpu_s"]
+        per_kernel[r["kernel"]][r["args"]].append(r)
+    kernels = {k: {"versions": len(v), "compilations": sum(map(len, v.values())),
+                   "cpu_s": round(sum(r["cpu_s"] for rs in v.values() for r in rs), 3),
+                   "processes": len({r["pid"] for rs in v.values() for r in rs})}
+               for k, v in sorted(per_kernel.items(), key=lambda kv: -sum(r["cpu_s"] for rs in kv[1].values()
+                                                                          for r in rs))}
+    twice = sum(sum(r["cpu_s"] for r in sorted(rs, key=lambda r: r["t0"])[1:])
+                for v in per_kernel.values() for rs in v.values())
+    return {"cpu_s": sum(per_pid.values()), "per_process_cpu_s": dict(per_pid),
+            "compiled_again_cpu_s": twice, "several_versions": {k: v for k, v in kernels.items() if v["versions"] > 1},
+            "kernels": kernels}
+
+
 def oracle_account(out: Path) -> dict:
     """Points and summed point wall time of every dataset of Table 1."""
     rows = {}
@@ -136,6 +166,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--numba-cache", type=Path, default=None,
                     help="numba cache folder (default: an empty one beside the job's output: a cold run)")
     ap.add_argument("--trace", type=Path, default=None, help="sum up this trace of an earlier run instead")
+    ap.add_argument("--compile-log", action="store_true",
+                    help="log every numba compilation of the job's processes (benchmarks/compile_log)")
     ap.add_argument("--job", type=Path, default=None,
                     help="the output folder of that earlier run (default: DIR/job), e.g. bench_main_job's DIR/new")
     a = ap.parse_args(argv)
@@ -149,7 +181,8 @@ def main(argv=None) -> dict:
         wall = run_traced(job, trace, a)
     result = {"settings": {k: str(v) for k, v in vars(a).items()} | {"trace": str(trace)}, "wall_s": wall,
               "machine": {"lu_242_ms_before_after": [1e3 * lu0, 1e3 * lu_reference()]},
-              **summarise_trace(read_trace(trace)), "oracle": oracle_account(job), "fits": fit_account(job)}
+              **summarise_trace(read_trace(trace)), "oracle": oracle_account(job), "fits": fit_account(job),
+              "compilations": compile_account(trace.with_name("compile.jsonl"))}
     (a.out / "profile.json").write_text(json.dumps(result, indent=2, default=str))
     print(json.dumps(result, indent=2, default=str))
     return result
