@@ -45,6 +45,16 @@ lubricated mesh is classified by its load per width w of the previous step (colu
 mesh's w grid, below it (0 < w < w_0), above it (w > w_0 exp((n_w - 1) dlw)) or entering (w = 0: the pair carried no
 load on the previous step, e.g. it has just come into contact). The tables clamp w to the grid, so below and above
 are loads the tables do not resolve. Counting reads the state only; it changes no result.
+
+One compiled version: numba compiles a function once per combination of its arguments' types, and None is a type
+of its own. The kernel's optional inputs are therefore always arrays of a fixed dtype and ndim, empty for none: the
+squeeze table ``sqtab`` (0, 0, 0) without squeeze damping (:func:`_squeeze_table`), the error offsets ``doff``
+(nm, 0, 3) without errors (:func:`_offsets`), the start cells ``wcell`` (0, 4) where no pair reads a film
+(:func:`_no_cells`); the kernels test ``.shape[0] > 0`` (``doff``: ``.shape[1] > 0``, no terms). Dry, lubricated,
+squeeze and error runs, the periodic flows and the pair states then share one compiled version of every kernel (a
+cold cache compiles the integrator once, not once per combination), and the skipped branches leave each run's
+arithmetic as it was, bit for bit. The Python side gives every array C-contiguous and writable (:func:`_c`):
+a read-only or strided array is another numba type, so another version.
 """
 
 from __future__ import annotations
@@ -106,10 +116,11 @@ class KernelArrays(NamedTuple):
     load_integral: float = 0.0  #: integral gain of the load's speed control [N/(m s)]
     load_integral_state: float = 0.0  #: the control's integral state z at the start [m s]
     #: film compliance rate c_film/k_film^2 per unit width, (nm, nx, nw) [m^2 s/N]; None: zeros (read only
-    #: where ``prm[m, P_SQZ] > 0``)
+    #: where ``prm[m, P_SQZ] > 0``; the kernel gets an empty table without it, :func:`_squeeze_table`)
     sqtab: np.ndarray | None = None
     #: error offsets of the mesh deflections, harmonic terms (amplitude [m], frequency [Hz], phase [rad]) per mesh,
     #: ``e_m(t) = sum_k a cos(2 pi f t + phase)`` (frequency 0: a constant offset), (nm, n_terms, 3); None: none
+    #: (the kernel gets n_terms = 0, :func:`_offsets`)
     doff: np.ndarray | None = None
     #: how a lubricated pair's contact equation is solved: ``"read"`` (default) reads it off the film table's
     #: nodes, ``"newton"`` iterates on it (the reference of the read; see the module docstring), ``"series"`` is the
@@ -525,10 +536,15 @@ def _pair_force(spring, flank, co, k, dd, w, fexp, sqtab, prm, m, ci, ci1, cf, s
     tooth stiffness k [N/m], deflection rate dd [m/s] and previous load w [N/m]: the damping acts on the series
     stiffness of tooth and film (``fexp[m, 3]`` = c_m / k_ref [s]), with the squeeze term of ``sqtab`` read at
     the pair's x cell (ci, ci1, cf) and load position sw where the mesh has one (module docstring)."""
-    k = k / (1.0 + k * co)  # tooth and film in series: the pair's stiffness for the damping
-    cj = k * fexp[m, 3]
-    # sqtab None (no squeeze anywhere): numba prunes this branch, the kernel stays the same bit for bit
-    if sqtab is not None:
+    # tooth and film in series: the pair's stiffness k / (1 + k co) for the damping. sqtab empty (no squeeze
+    # anywhere, :func:`_squeeze_table`): c_m/k_ref times it as (c_m/k_ref k) / (1 + k co), the operations that the
+    # compiler made of it when the kernel was compiled without the squeeze term, so that the force stays the same
+    # bit for bit (the series stiffness has one use there, no rounded quotient of its own)
+    if sqtab.shape[0] == 0:
+        cj = k * fexp[m, 3] / (1.0 + k * co)
+    else:
+        k = k / (1.0 + k * co)
+        cj = k * fexp[m, 3]
         sq = prm[m, P_SQZ]
         if sq > 0.0 and (w > 0.0 or prm[m, P_SQE] > 0.0):
             # the film in series with the pair's springs: k_total^2 (c/k^2) per width times width
@@ -559,15 +575,16 @@ def _mesh_deflection(m, t, q, v, hidx, hval, nh, doff):
     """Deflection d [m] of mesh m along its line of action and its rate dd [m/s]: ``d = h_m q + e_m(t)``.
 
     ``e_m(t) = sum_k a_mk cos(2 pi f_mk t + phi_mk)`` is the mesh's error offset (``KernelArrays.doff``: pin
-    position errors, run-out; :mod:`dynamics.errors`), ``dd = h_m v + e_m'(t)``. ``doff`` None: d = h_m q (numba
-    prunes the branch; the kernel without errors is the same bit for bit).
+    position errors, run-out; :mod:`dynamics.errors`), ``dd = h_m v + e_m'(t)``. ``doff`` without terms
+    (n_terms = 0, :func:`_offsets`): d = h_m q (the branch is skipped; the kernel without errors is the same bit for
+    bit).
     """
     d = 0.0
     dd = 0.0
     for p in range(nh):
         d += hval[m, p] * q[hidx[m, p]]
         dd += hval[m, p] * v[hidx[m, p]]
-    if doff is not None:
+    if doff.shape[1] > 0:
         for k in range(doff.shape[1]):
             a = doff[m, k, 0]
             if a == 0.0:  # most terms touch few meshes (a run-out only its member's): no trigonometry for them
@@ -600,7 +617,7 @@ def _read_walks(s_, m, ph, d, dd, wstate, wnew, wcell):
         k = _interp(ktab, m, x, x0, dx, nx)
         e = _interp(rtab, m, x, x0, dx, nx)
         ci, ci1, cf = _cell(x, x0, dx, nx)
-        if wcell is not None:
+        if wcell.shape[0] > 0:
             n0 = wcell[m, j]
         else:
             n0 = _start_cell(wstate[m, j], wgrid[m, 0], fexp, m, nw - 1)
@@ -654,10 +671,11 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
 
 
 @nb.njit(cache=True, fastmath=_FAST, _nrt=False)
-def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wcell=None):
+def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff, wcell):
     """The accelerations ``acc`` [m/s^2] at (t, q, v), the mesh forces ``force`` [N] and the pairs' loads per width
-    ``wnew`` [N/m]; ``wcell`` (optional): the cells :func:`_start_cell` of the loads ``wstate`` (:func:`_start_cells`,
-    the same in the four stages of a step), else computed here. Compiled without reference counting (``_nrt=False``:
+    ``wnew`` [N/m]; ``wcell``: the cells :func:`_start_cell` of the loads ``wstate`` (:func:`_start_cells`, the same
+    in the four stages of a step), or empty (0, 4): computed here. ``sqtab``, ``doff``, ``wcell`` are always arrays,
+    empty for none (module docstring, "One compiled version"). Compiled without reference counting (``_nrt=False``:
     it allocates nothing, and the counting of its many array reads cost 14 % of the dry loop, 20 % of the
     lubricated one); the film helpers are inlined into it (``inline="always"``). The lubricated meshes' read goes
     in three passes: the walks of all their pairs (:func:`_read_walks`), the cell roots of all pairs in one loop
@@ -667,7 +685,7 @@ def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff=None, wc
     ktab, rtab, mutab, wgrid = s_.ktab, s_.rtab, s_.mutab, s_.wgrid
     fexp, sf = s_.fexp, s_.sf
     load_dof = s_.load_dof
-    count = 0  # the lubricated pairs' slots in the scratch (the read: _read_walks)
+    count = nb.int64(0)  # the lubricated pairs' slots (_read_walks); int64, not a literal 0: one _cell_roots
     nd = q.size
     nm = hidx.shape[0]
     nh = hidx.shape[1]
@@ -764,7 +782,7 @@ def _count_loads(t, s_, wstate, counts, extremes):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, w, doff=None, wcell=None):
+def _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, w, doff, wcell):
     """Stages 2-4 of the classical RK4 step from (q, v, z) at t, given the first stage's acceleration k1v, and the
     update of q and v in place; ``w`` holds the work arrays. Returns (bad, z after the step): bad when a
     displacement left the 10 mm bound or a velocity became non-finite (z not advanced then)."""
@@ -832,6 +850,12 @@ def _start_cells(s_, wstate, wcell):
 
 
 @nb.njit(cache=True)
+def _no_cells():
+    """The empty start cells ``wcell`` (0, 4) int64 of a kernel call without the film read's cells."""
+    return np.zeros((0, MAX_PAIRS), dtype=np.int64)
+
+
+@nb.njit(cache=True)
 def _work(nd, nm):
     """Work arrays of :func:`_stages`: k1q, k2q, k2v, k3q, k3v, k4v, qt, vt (nd,), ftmp (nm,), wtmp (nm, 4)."""
     return (np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd),
@@ -849,9 +873,9 @@ def _start_phases(prm):
 
 @nb.njit(cache=True, fastmath=_FAST)
 def _run(q0, v0, dt, n_steps, n_skip, stride, s_, Q, V, A, F, load_integral, z0, counts, extremes, count, sqtab,
-         doff=None, wcell=None):
+         doff, wcell):
     """The steps of :func:`run_kernel`; ``wcell`` (nm, 4) int64 receives the lubricated pairs' start cells
-    (:func:`_start_cells`), None where no pair reads a film (numba then compiles the kernel without them)."""
+    (:func:`_start_cells`), empty (0, 4) where no pair reads a film."""
     nd = q0.size
     nm = s_.hidx.shape[0]
     q = q0.copy()
@@ -862,7 +886,7 @@ def _run(q0, v0, dt, n_steps, n_skip, stride, s_, Q, V, A, F, load_integral, z0,
     force = np.empty(nm)
     work = _work(nd, nm)
     phase_prev = _start_phases(s_.prm)
-    if wcell is not None:
+    if wcell.shape[0] > 0:
         _start_cells(s_, wstate, wcell)
     out = 0
     inv_stride = 1.0 / stride
@@ -887,13 +911,13 @@ def _run(q0, v0, dt, n_steps, n_skip, stride, s_, Q, V, A, F, load_integral, z0,
         if bad:
             return step, out, z
         _carry_loads((step + 1) * dt, s_, wstate, wnew, phase_prev)
-        if wcell is not None:
+        if wcell.shape[0] > 0:
             _start_cells(s_, wstate, wcell)
     return -1, out, z
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _advance(q, v, z, wstate, dt, n_steps, s_, load_integral, sqtab, doff=None):
+def _advance(q, v, z, wstate, dt, n_steps, s_, load_integral, sqtab, doff):
     """Advance (q, v, z, wstate) in place over n_steps RK4 steps from t = 0 (the same steps as :func:`_run`);
     returns the step that failed, or -1, and z."""
     nd = q.size
@@ -903,10 +927,11 @@ def _advance(q, v, z, wstate, dt, n_steps, s_, load_integral, sqtab, doff=None):
     force = np.empty(nm)
     work = _work(nd, nm)
     phase_prev = _start_phases(s_.prm)
+    cells = _no_cells()
     for step in range(n_steps):
         t = step * dt
-        _rhs(t, q, v, s_, wstate, k1v, force, wnew, -load_integral * z, sqtab, doff, None)
-        bad, z = _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, work, doff, None)
+        _rhs(t, q, v, s_, wstate, k1v, force, wnew, -load_integral * z, sqtab, doff, cells)
+        bad, z = _stages(t, dt, q, v, z, k1v, s_, wstate, load_integral, sqtab, work, doff, cells)
         if bad:
             return step, z
         _carry_loads((step + 1) * dt, s_, wstate, wnew, phase_prev)
@@ -914,7 +939,7 @@ def _advance(q, v, z, wstate, dt, n_steps, s_, load_integral, sqtab, doff=None):
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _advance_batch(Q, V, Z, W, dt, n_steps, s_, load_integral, sqtab, failed, doff=None):
+def _advance_batch(Q, V, Z, W, dt, n_steps, s_, load_integral, sqtab, failed, doff):
     """:func:`_advance` of each row of a batch of states (Q, V (k, nd), Z (k,), W (k, nm, 4)), in place."""
     for b in range(Q.shape[0]):
         q = Q[b].copy()
@@ -935,9 +960,9 @@ def kernel_force(arrays: KernelArrays, q, v, t: float, wstate=None, load_integra
     nd, nm = arrays.minv.size, arrays.H.shape[0]
     w = np.zeros((nm, MAX_PAIRS)) if wstate is None else np.asarray(wstate, dtype=float)
     acc, force, wnew = np.zeros(nd), np.zeros(nm), np.zeros((nm, MAX_PAIRS))
-    # writable copies and an explicit None: the signature of the kernel's own calls (no extra compilation)
-    _rhs(float(t), np.array(q, float), np.array(v, float), compiled, w, acc, force, wnew,
-         -float(arrays.load_integral) * load_integral_state, _squeeze_table(arrays), _offsets(arrays), None)
+    # writable copies and the empty start cells: the signature of the kernel's own calls (no extra compilation)
+    _rhs(float(t), np.array(q, float), np.array(v, float), compiled, _c(w), acc, force, wnew,
+         -float(arrays.load_integral) * load_integral_state, _squeeze_table(arrays), _offsets(arrays), _no_cells())
     return acc / arrays.minv, force, wnew
 
 
@@ -977,10 +1002,10 @@ def run_kernel(arrays: KernelArrays, q0, v0, dt: float, n_steps: int, n_skip: in
     extremes = np.tile([np.inf, 0.0], (nm, 1)) if load_extremes is None else load_extremes
     compiled = _compile(arrays)
     read = not compiled.newton and bool(np.any((compiled.prm[:, P_LUB] > 0) & (compiled.prm[:, P_KCONST] <= 0)))
-    failed, n, _ = _run(np.asarray(q0, float), np.asarray(v0, float), float(dt), int(n_steps), int(n_skip),
+    failed, n, _ = _run(_c(q0), _c(v0), float(dt), int(n_steps), int(n_skip),
                         int(stride), compiled, Q, V, A, F, float(arrays.load_integral),
-                        float(arrays.load_integral_state), counts, extremes, count, _squeeze_table(arrays),
-                        _offsets(arrays), np.zeros((nm, MAX_PAIRS), dtype=np.int64) if read else None)
+                        float(arrays.load_integral_state), counts, extremes, bool(count), _squeeze_table(arrays),
+                        _offsets(arrays), np.zeros((nm, MAX_PAIRS), dtype=np.int64) if read else _no_cells())
     if failed >= 0:
         raise InstabilityError(
             f"the time integration became numerically unstable at t = {failed * dt:.6g} s (step {failed}, "
@@ -1017,10 +1042,11 @@ def _compile(arrays: KernelArrays) -> _Compiled:
         raise ValueError(f"contact_solve must be one of {', '.join(CONTACT_SOLVES)}, {a.contact_solve!r} was given")
     film, fmap = _film_tables(a)
     fnode, fexp = _node_forces(np.asarray(a.wgrid, float), np.asarray(a.prm, float), a.hctab.shape[2])
-    return _Compiled(np.asarray(a.minv, float), ptr, idx, kval, cval, np.asarray(a.fext, float), hidx, hval, g0, g1,
-                     np.asarray(a.prm, float), float(a.fm), np.asarray(a.ktab, float), np.asarray(a.rtab, float),
-                     np.asarray(a.mutab, float), np.asarray(a.wgrid, float), np.asarray(a.hctab, float),
-                     np.asarray(a.fwtab, float), np.asarray(a.cotab, float), int(a.load_dof), film,
+    # C-contiguous, writable arrays: one numba type of the compiled arrays whatever the caller's layout (_c)
+    return _Compiled(_c(a.minv), ptr, idx, kval, cval, _c(a.fext), hidx, hval, g0, g1,
+                     _c(a.prm), float(a.fm), _c(a.ktab), _c(a.rtab),
+                     _c(a.mutab), _c(a.wgrid), _c(a.hctab),
+                     _c(a.fwtab), _c(a.cotab), int(a.load_dof), film,
                      np.ascontiguousarray(film[:, :, 0, 0]), fmap, fnode, fexp,
                      a.contact_solve == "newton", a.contact_solve == "series",
                      _scratch(a.H.shape[0]), np.zeros((4, a.H.shape[0] * MAX_PAIRS), dtype=np.int64))
@@ -1072,7 +1098,7 @@ def squeeze_damping_rate(arrays: KernelArrays) -> float:
     loaded film can make a pair's damping large (docs/coupling.md).
     """
     table = _squeeze_table(arrays)
-    if table is None:
+    if table.shape[0] == 0:
         return 0.0
     prm = np.asarray(arrays.prm)
     inv_mass = (np.asarray(arrays.H) ** 2) @ np.asarray(arrays.minv)
@@ -1086,18 +1112,26 @@ def squeeze_damping_rate(arrays: KernelArrays) -> float:
     return rate
 
 
-def _squeeze_table(arrays: KernelArrays) -> np.ndarray | None:
-    """The compliance-rate table when some mesh has squeeze damping, else None (the kernel without the term)."""
+def _c(a, dtype=float) -> np.ndarray:
+    """``a`` as a C-contiguous, writable array of ``dtype`` (copied only where it is not one): the one numba type
+    of a kernel's array argument (module docstring, "One compiled version")."""
+    out = np.ascontiguousarray(a, dtype=dtype)
+    return out if out.flags.writeable else out.copy()
+
+
+def _squeeze_table(arrays: KernelArrays) -> np.ndarray:
+    """The compliance-rate table when some mesh has squeeze damping, else an empty (0, 0, 0) table (the kernel
+    skips the term)."""
     if arrays.sqtab is None or not np.any(np.asarray(arrays.prm)[:, P_SQZ] > 0):
-        return None
-    return np.ascontiguousarray(arrays.sqtab, dtype=float)
+        return np.zeros((0, 0, 0))
+    return _c(arrays.sqtab)
 
 
-def _offsets(arrays: KernelArrays) -> np.ndarray | None:
-    """The error offsets of the mesh deflections (``doff``) as a contiguous float array, or None without any."""
+def _offsets(arrays: KernelArrays) -> np.ndarray:
+    """The error offsets of the mesh deflections (``doff``) as a contiguous float array, (nm, 0, 3) without any."""
     if arrays.doff is None:
-        return None
-    doff = np.ascontiguousarray(arrays.doff, dtype=float)
+        return np.zeros((np.asarray(arrays.H).shape[0], 0, 3))
+    doff = _c(arrays.doff)
     if doff.ndim != 3 or doff.shape[0] != np.asarray(arrays.H).shape[0] or doff.shape[2] != 3:
         raise ValueError(f"doff must have the shape (n_meshes, n_terms, 3) = ({np.asarray(arrays.H).shape[0]}, "
                          f"n_terms, 3), {doff.shape} was given")
@@ -1105,20 +1139,21 @@ def _offsets(arrays: KernelArrays) -> np.ndarray | None:
 
 
 @nb.njit(cache=True, fastmath=_FAST)
-def _loads_at(Q, V, Z, W, s_, load_integral, sqtab, doff=None):
+def _loads_at(Q, V, Z, W, s_, load_integral, sqtab, doff):
     """The pairs' loads per width at each state of a batch at t = 0 (two passes of the right-hand side, the second
     from the first's loads), into W (k, nm, 4): the start of the lubricated contact solve of :func:`_advance`."""
     nd = Q.shape[1]
     nm = s_.hidx.shape[0]
     acc = np.empty(nd)
     force = np.empty(nm)
+    cells = _no_cells()
     for b in range(Q.shape[0]):
         w0 = np.zeros((nm, MAX_PAIRS))
         w1 = np.zeros((nm, MAX_PAIRS))
         q = Q[b].copy()
         v = V[b].copy()
-        _rhs(0.0, q, v, s_, w0, acc, force, w1, -load_integral * Z[b], sqtab, doff, None)
-        _rhs(0.0, q, v, s_, w1, acc, force, w0, -load_integral * Z[b], sqtab, doff, None)
+        _rhs(0.0, q, v, s_, w0, acc, force, w1, -load_integral * Z[b], sqtab, doff, cells)
+        _rhs(0.0, q, v, s_, w1, acc, force, w0, -load_integral * Z[b], sqtab, doff, cells)
         W[b] = w0
 
 
@@ -1126,10 +1161,10 @@ class PreparedKernel(NamedTuple):
     """:class:`KernelArrays` compiled once for repeated :func:`advance_kernel` calls."""
 
     compiled: _Compiled
-    sqtab: np.ndarray | None
+    sqtab: np.ndarray  #: the squeeze table, empty without squeeze damping (:func:`_squeeze_table`)
     load_integral: float
     n_meshes: int
-    doff: np.ndarray | None = None  #: the error offsets of the mesh deflections (:func:`_offsets`)
+    doff: np.ndarray  #: the error offsets of the mesh deflections, (nm, 0, 3) without any (:func:`_offsets`)
 
 
 def prepare_kernel(arrays: KernelArrays) -> PreparedKernel:

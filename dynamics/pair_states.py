@@ -47,6 +47,7 @@ from dynamics.integrate import (
     P_XS,
     KernelArrays,
     _at,
+    _c,
     _cell,
     _compile,
     _constant_mesh,
@@ -172,9 +173,7 @@ def pair_states(arrays: KernelArrays, time, Q, V) -> PairStates:
         Arrays (n, nm, MAX_PAIRS); the sum of ``force`` over the pairs of a mesh is the mesh force the kernel
         computes at that state (to rounding, 1e-12; see the module docstring for the lubricated ones).
     """
-    T = np.ascontiguousarray(time, dtype=float)
-    Q = np.ascontiguousarray(Q, dtype=float)
-    V = np.ascontiguousarray(V, dtype=float)
+    T, Q, V = _c(time), _c(Q), _c(V)  # C-contiguous and writable: the kernels' one compiled version
     if Q.ndim != 2 or Q.shape != V.shape or Q.shape[0] != T.size:
         raise ValueError(f"Q and V must have the shape (n, nd) with n = time.size = {T.size}, {Q.shape} and "
                          f"{V.shape} were given")

@@ -47,6 +47,7 @@ from dynamics.integrate import (
     _interp,
     _loads_at,
     _mesh_deflection,
+    _no_cells,
     _rhs,
     _start_phases,
 )
@@ -151,12 +152,13 @@ def _tangent_stage(q, x, dt_c, dq, dx, out, tout):
 @nb.njit(cache=True, fastmath=_FAST)
 def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw):
     """One RK4 step of (q, v, z) as :func:`dynamics.integrate._stages` takes it, with its tangent (dq, dv, dz) in
-    place; b: the base work arrays, tw: the tangent ones. Returns (bad, z)."""
-    k1v, k2v, k3v, k4v, k2q, k3q, qt, vt, force, wnew = b
+    place; b: the base work arrays (and the empty start cells of the right-hand side, ``wcell``), tw: the tangent
+    ones. Returns (bad, z)."""
+    k1v, k2v, k3v, k4v, k2q, k3q, qt, vt, force, wnew, cells = b
     t1v, t2v, t3v, t4v, t2q, t3q, tqt, tvt, dload, dzs, work = tw
     nd, nc = dq.shape
     lc = s_.load_dof if s_.load_dof >= 0 else 0
-    _rhs(t, q, v, s_, wstate, k1v, force, wnew, -li * z, sqtab, doff, None)
+    _rhs(t, q, v, s_, wstate, k1v, force, wnew, -li * z, sqtab, doff, cells)
     for c in range(nc):
         dload[c] = -li * dz[c]
         dzs[0, c] = dq[lc, c]
@@ -165,7 +167,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     _tangent_stage(q, v, 0.5 * dt, dq, dv, qt, tqt)
     _tangent_stage(v, k1v, 0.5 * dt, dv, t1v, vt, tvt)
     z2 = qt[lc]
-    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k2v, force, wnew, -li * (z + 0.5 * dt * z1), sqtab, doff, None)
+    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k2v, force, wnew, -li * (z + 0.5 * dt * z1), sqtab, doff, cells)
     for c in range(nc):
         dload[c] = -li * (dz[c] + 0.5 * dt * dzs[0, c])
         dzs[1, c] = tqt[lc, c]
@@ -175,7 +177,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     _tangent_stage(q, k2q, 0.5 * dt, dq, t2q, qt, tqt)
     _tangent_stage(v, k2v, 0.5 * dt, dv, t2v, vt, tvt)
     z3 = qt[lc]
-    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k3v, force, wnew, -li * (z + 0.5 * dt * z2), sqtab, doff, None)
+    _rhs(t + 0.5 * dt, qt, vt, s_, wstate, k3v, force, wnew, -li * (z + 0.5 * dt * z2), sqtab, doff, cells)
     for c in range(nc):
         dload[c] = -li * (dz[c] + 0.5 * dt * dzs[1, c])
         dzs[2, c] = tqt[lc, c]
@@ -185,7 +187,7 @@ def _step_tangent(t, dt, q, v, z, dq, dv, dz, s_, wstate, li, sqtab, doff, b, tw
     _tangent_stage(q, k3q, dt, dq, t3q, qt, tqt)
     _tangent_stage(v, k3v, dt, dv, t3v, vt, tvt)
     z4 = qt[lc]
-    _rhs(t + dt, qt, vt, s_, wstate, k4v, force, wnew, -li * (z + dt * z3), sqtab, doff, None)
+    _rhs(t + dt, qt, vt, s_, wstate, k4v, force, wnew, -li * (z + dt * z3), sqtab, doff, cells)
     for c in range(nc):
         dload[c] = -li * (dz[c] + dt * dzs[2, c])
         dzs[3, c] = tqt[lc, c]
@@ -213,7 +215,7 @@ def _advance_tangent(q, v, z, wstate, dt, n_steps, s_, li, sqtab, doff, dq, dv, 
     nd, nc = dq.shape
     nm, nh = s_.hidx.shape
     b = (np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd), np.empty(nd),
-         np.empty(nd), np.empty(nm), np.zeros((nm, MAX_PAIRS)))
+         np.empty(nd), np.empty(nm), np.zeros((nm, MAX_PAIRS)), _no_cells())
     tw = (np.empty((nd, nc)), np.empty((nd, nc)), np.empty((nd, nc)), np.empty((nd, nc)), np.empty((nd, nc)),
           np.empty((nd, nc)), np.empty((nd, nc)), np.empty((nd, nc)), np.empty(nc), np.empty((4, nc)),
           (np.empty(nc), np.empty(nc), np.empty(nh), np.empty(nh)))
