@@ -570,14 +570,15 @@ def _constant_mesh(d, dd, hb, cm, kconst):
     return f
 
 
-@nb.njit(cache=True, fastmath=_FAST)
+@nb.njit(cache=True, fastmath=_FAST, inline="always")
 def _mesh_deflection(m, t, q, v, hidx, hval, nh, doff):
     """Deflection d [m] of mesh m along its line of action and its rate dd [m/s]: ``d = h_m q + e_m(t)``.
 
     ``e_m(t) = sum_k a_mk cos(2 pi f_mk t + phi_mk)`` is the mesh's error offset (``KernelArrays.doff``: pin
     position errors, run-out; :mod:`dynamics.errors`), ``dd = h_m v + e_m'(t)``. ``doff`` without terms
     (n_terms = 0, :func:`_offsets`): d = h_m q (the branch is skipped; the kernel without errors is the same bit for
-    bit).
+    bit). Inlined into its callers (``inline="always"``): with the offsets' loop in it the compiler no longer inlined
+    it by itself, and a call per mesh cost the dry loop time and changed the rounding of the variational equations.
     """
     d = 0.0
     dd = 0.0
