@@ -46,15 +46,15 @@ mesh's w grid, below it (0 < w < w_0), above it (w > w_0 exp((n_w - 1) dlw)) or 
 load on the previous step, e.g. it has just come into contact). The tables clamp w to the grid, so below and above
 are loads the tables do not resolve. Counting reads the state only; it changes no result.
 
-One compiled version: numba compiles a function once per combination of its arguments' types, and None is a type
-of its own. The kernel's optional inputs are therefore always arrays of a fixed dtype and ndim, empty for none: the
-squeeze table ``sqtab`` (0, 0, 0) without squeeze damping (:func:`_squeeze_table`), the error offsets ``doff``
-(nm, 0, 3) without errors (:func:`_offsets`), the start cells ``wcell`` (0, 4) where no pair reads a film
-(:func:`_no_cells`); the kernels test ``.shape[0] > 0`` (``doff``: ``.shape[1] > 0``, no terms). Dry, lubricated,
-squeeze and error runs, the periodic flows and the pair states then share one compiled version of every kernel (a
-cold cache compiles the integrator once, not once per combination), and the skipped branches leave each run's
-arithmetic as it was, bit for bit. The Python side gives every array C-contiguous and writable (:func:`_c`):
-a read-only or strided array is another numba type, so another version.
+Compiled versions: numba compiles a function once per combination of its arguments' types, and None is a type of
+its own. The squeeze table ``sqtab`` and the start cells ``wcell`` are therefore always arrays of a fixed dtype and
+ndim, empty for none: ``sqtab`` (0, 0, 0) without squeeze damping (:func:`_squeeze_table`), ``wcell`` (0, 4) where
+no pair reads a film (:func:`_no_cells`); the kernels test ``.shape[0] > 0``. The error offsets ``doff`` stay an
+array or None (:func:`_offsets`): with the offsets' loop (cosines) in the mesh loop of every run, the dry and the
+lubricated loops took 10-16 % more time (docs/main_job_timing.md), so the kernels compile in two versions, with and
+without errors, instead of up to five (squeeze, read, errors). The skipped branches leave each run's arithmetic as it
+was, bit for bit. The Python side gives every array C-contiguous and writable (:func:`_c`): a read-only or strided
+array is another numba type, so another version.
 """
 
 from __future__ import annotations
@@ -120,7 +120,6 @@ class KernelArrays(NamedTuple):
     sqtab: np.ndarray | None = None
     #: error offsets of the mesh deflections, harmonic terms (amplitude [m], frequency [Hz], phase [rad]) per mesh,
     #: ``e_m(t) = sum_k a cos(2 pi f t + phase)`` (frequency 0: a constant offset), (nm, n_terms, 3); None: none
-    #: (the kernel gets n_terms = 0, :func:`_offsets`)
     doff: np.ndarray | None = None
     #: how a lubricated pair's contact equation is solved: ``"read"`` (default) reads it off the film table's
     #: nodes, ``"newton"`` iterates on it (the reference of the read; see the module docstring), ``"series"`` is the
@@ -575,17 +574,17 @@ def _mesh_deflection(m, t, q, v, hidx, hval, nh, doff):
     """Deflection d [m] of mesh m along its line of action and its rate dd [m/s]: ``d = h_m q + e_m(t)``.
 
     ``e_m(t) = sum_k a_mk cos(2 pi f_mk t + phi_mk)`` is the mesh's error offset (``KernelArrays.doff``: pin
-    position errors, run-out; :mod:`dynamics.errors`), ``dd = h_m v + e_m'(t)``. ``doff`` without terms
-    (n_terms = 0, :func:`_offsets`): d = h_m q (the branch is skipped; the kernel without errors is the same bit for
-    bit). Inlined into its callers (``inline="always"``): with the offsets' loop in it the compiler no longer inlined
-    it by itself, and a call per mesh cost the dry loop time and changed the rounding of the variational equations.
+    position errors, run-out; :mod:`dynamics.errors`), ``dd = h_m v + e_m'(t)``. ``doff`` None: d = h_m q (numba
+    prunes the branch; the kernel without errors is the same bit for bit; an empty (nm, 0, 3) array gives the same
+    numbers with the loop compiled in, 10-16 % slower: module docstring). Inlined into its callers
+    (``inline="always"``), as the compiler inlines the version without the loop by itself.
     """
     d = 0.0
     dd = 0.0
     for p in range(nh):
         d += hval[m, p] * q[hidx[m, p]]
         dd += hval[m, p] * v[hidx[m, p]]
-    if doff.shape[1] > 0:
+    if doff is not None:
         for k in range(doff.shape[1]):
             a = doff[m, k, 0]
             if a == 0.0:  # most terms touch few meshes (a run-out only its member's): no trigonometry for them
@@ -675,10 +674,10 @@ def _lubricated_forces(s_, wstate, acc, force, wnew, sqtab):
 def _rhs(t, q, v, s_, wstate, acc, force, wnew, load_force, sqtab, doff, wcell):
     """The accelerations ``acc`` [m/s^2] at (t, q, v), the mesh forces ``force`` [N] and the pairs' loads per width
     ``wnew`` [N/m]; ``wcell``: the cells :func:`_start_cell` of the loads ``wstate`` (:func:`_start_cells`, the same
-    in the four stages of a step), or empty (0, 4): computed here. ``sqtab``, ``doff``, ``wcell`` are always arrays,
-    empty for none (module docstring, "One compiled version"). Compiled without reference counting (``_nrt=False``:
-    it allocates nothing, and the counting of its many array reads cost 14 % of the dry loop, 20 % of the
-    lubricated one); the film helpers are inlined into it (``inline="always"``). The lubricated meshes' read goes
+    in the four stages of a step), or empty (0, 4): computed here. ``sqtab`` and ``wcell`` are always arrays, empty
+    for none, ``doff`` an array or None (module docstring, compiled versions). Compiled without reference counting
+    (``_nrt=False``: it allocates nothing, and the counting of its many array reads cost 14 % of the dry loop, 20 %
+    of the lubricated one); the film helpers are inlined into it (``inline="always"``). The lubricated meshes' read goes
     in three passes: the walks of all their pairs (:func:`_read_walks`), the cell roots of all pairs in one loop
     without branches (:func:`_cell_roots`, which vectorises) and the forces (:func:`_lubricated_forces`)."""
     minv, ptr, idx, kval, cval, fext = s_.minv, s_.ptr, s_.idx, s_.kval, s_.cval, s_.fext
@@ -1128,10 +1127,11 @@ def _squeeze_table(arrays: KernelArrays) -> np.ndarray:
     return _c(arrays.sqtab)
 
 
-def _offsets(arrays: KernelArrays) -> np.ndarray:
-    """The error offsets of the mesh deflections (``doff``) as a contiguous float array, (nm, 0, 3) without any."""
+def _offsets(arrays: KernelArrays) -> np.ndarray | None:
+    """The error offsets of the mesh deflections (``doff``) as a contiguous float array, or None without any (the
+    kernels' version without the offsets' loop: module docstring)."""
     if arrays.doff is None:
-        return np.zeros((np.asarray(arrays.H).shape[0], 0, 3))
+        return None
     doff = _c(arrays.doff)
     if doff.ndim != 3 or doff.shape[0] != np.asarray(arrays.H).shape[0] or doff.shape[2] != 3:
         raise ValueError(f"doff must have the shape (n_meshes, n_terms, 3) = ({np.asarray(arrays.H).shape[0]}, "
@@ -1165,7 +1165,7 @@ class PreparedKernel(NamedTuple):
     sqtab: np.ndarray  #: the squeeze table, empty without squeeze damping (:func:`_squeeze_table`)
     load_integral: float
     n_meshes: int
-    doff: np.ndarray  #: the error offsets of the mesh deflections, (nm, 0, 3) without any (:func:`_offsets`)
+    doff: np.ndarray | None = None  #: the error offsets of the mesh deflections (:func:`_offsets`)
 
 
 def prepare_kernel(arrays: KernelArrays) -> PreparedKernel:
