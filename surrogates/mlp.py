@@ -47,8 +47,10 @@ class _FlatNetwork:
     kernels that torch's autograd calls for these operations (``AddmmBackward0``: ``grad @ W`` and
     ``grad^T @ input``, the bias gradient summed over the rows; ``silu_backward`` / ``tanh_backward`` /
     ``gelu_backward``; ``MeanBackward0`` and ``PowBackward0``: ``(1 / N) * (2 r)``), in the same order, so the
-    gradient is autograd's to the last bit (tests/surrogates/test_mlp.py) without the graph's bookkeeping: on a
-    3 x 64 network Table 1's twelve MLP fits took 0.74-0.78 of the CPU time (benchmarks/bench_mlp_fits.py).
+    gradient is autograd's to the last bit on the tested shapes (tests/surrogates/test_mlp.py) without the graph's
+    bookkeeping: Table 1's twelve MLP fits gave the same weights in 0.74-0.78 of the CPU time
+    (benchmarks/bench_mlp_fits.py). Not on every shape: three one-layer (6,) networks on 40 rows ended 3e-9 apart
+    (relative; not traced, presumably BLAS summing a weight gradient in another order than autograd's).
     """
 
     def __init__(self, torch, seq, activation: str, device, dtype):

@@ -91,8 +91,9 @@ def test_the_read_solves_the_tables_equation_to_the_precision_of_its_grid(n_w, s
         F = np.exp(rng.uniform(np.log(0.3 * w0 * B), np.log(2.0 * wgrid[0, 0] * np.exp(dlw * (n_w - 1)) * B)))
         c0 = F / K_T - _film_at(h, wgrid, f, F / B)
         guess = F * np.exp(rng.uniform(-1.1, 1.1))
+        # every argument passed, `series` too, as the kernel passes them: no second compiled version of the read
         F_read, n, t, flank = _film_read(film, fh0, fnode, fexp, 0, 0, 0, 1, f, w0, dlw, n_w, K_T, c0, -1.0,
-                                         guess / B)
+                                         guess / B, False)
         F_newton, _, flank_newton = _film_contact(h, 0, 0, 1, f, w0, dlw, n_w, K_T, c0, -1.0, guess, B)
         hi = K_T * (c0 + _film_at(h, wgrid, f, 0.0))
         exact = brentq(lambda G, f=f, c0=c0: G - K_T * (c0 + _film_at(h, wgrid, f, G / B)), 0.0, hi,
@@ -112,7 +113,8 @@ def test_the_read_takes_the_back_flank_and_no_contact_as_the_newton_solve():
     h_max = h[0, 0, 0]
     for c_drive, c_back, expected in ((-2 * h_max, 1e-6, -1), (-2 * h_max, -1.5 * h_max, 0),
                                       (-0.5 * h_max, 1e-6, 1)):
-        F, _, _, flank = _film_read(film, fh0, fnode, fexp, 0, 0, 0, 1, 0.0, w0, dlw, 49, K_T, c_drive, c_back, 0.0)
+        F, _, _, flank = _film_read(film, fh0, fnode, fexp, 0, 0, 0, 1, 0.0, w0, dlw, 49, K_T, c_drive, c_back, 0.0,
+                                    False)
         F_n, _, flank_n = _film_contact(h, 0, 0, 1, 0.0, w0, dlw, 49, K_T, c_drive, c_back, 0.0, B)
         assert flank == flank_n == expected
         assert F == pytest.approx(F_n, rel=2e-5, abs=0.0) if expected else F == 0.0

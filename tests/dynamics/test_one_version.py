@@ -10,6 +10,9 @@ amplitude against none (the kernel skips a zero term, d = h q either way); a squ
 that adds it to the empirical damping (c_j + 0 = c_j, to rounding: the damping's quotient is rounded in another
 order beside the squeeze term) against the empty table; the start cells of the film read
 computed once per step (run_kernel) against the empty cells, found in every stage (advance_kernel).
+
+The version check sees every version compiled in its process, those of other tests' direct kernel calls included
+(pytest-xdist runs several test files in one worker): such calls pass every argument as the package passes it.
 """
 
 from __future__ import annotations

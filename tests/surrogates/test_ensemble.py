@@ -95,8 +95,11 @@ def test_an_ensemble_round_trips_the_registry_bit_for_bit(tmp_path):
     point = dict(zip(("R", "srr", "u_e", "w"), map(float, Xq[-1]), strict=True))
     report = predict_point(reg, "sun-planet", point, model_ids=(f"sun-planet={model_id}",), std=True)
     assert report["family"] == "ensemble"
-    assert [report["prediction"][k] for k in ("h_c", "friction")] == mean[-1].tolist()
-    assert [report["std"][k] for k in ("h_c", "friction")] == std[-1].tolist()
+    # the point predicted alone: a one-row forward pass (a row of a larger batch may round differently in BLAS)
+    mean1, std1 = ens.predict(Xq[-1:], return_std=True)
+    assert [report["prediction"][k] for k in ("h_c", "friction")] == mean1[0].tolist()
+    assert [report["std"][k] for k in ("h_c", "friction")] == std1[0].tolist()
+    np.testing.assert_allclose(std1[0], std[-1], rtol=1e-12)  # and it is the batch's row, to rounding
 
 
 def test_a_malformed_ensemble_row_names_the_entry(tmp_path):
