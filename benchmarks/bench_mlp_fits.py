@@ -30,22 +30,10 @@ import sys
 import time
 from pathlib import Path
 
+from bench_main_job import lu_reference  # benchmarks/, the script's folder
+
 HERE = Path(__file__).resolve().parents[1]
 PAIRS = ("sun-planet", "planet-planet", "planet-ring")
-
-
-def _lu_reference() -> float:
-    """Median time of one 242 x 242 LU factorisation [s] (the machine reference of the benchmarks)."""
-    import numpy as np
-    import scipy.linalg
-
-    a = np.random.default_rng(0).standard_normal((242, 242)) + 242 * np.eye(242)
-    times = []
-    for _ in range(20):
-        t = time.perf_counter()
-        scipy.linalg.lu_factor(a)
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def _digest(model) -> str:
@@ -71,7 +59,7 @@ def _child(data: Path, sizes: list[int]) -> dict:
     from doe.dataset import load_dataset
     from studies.table1 import fit_part
 
-    out = {"lu_s": _lu_reference(), "fits": {}, "code": str(Path(surrogates.mlp.__file__).resolve().parents[1])}
+    out = {"lu_s": lu_reference(20), "fits": {}, "code": str(Path(surrogates.mlp.__file__).resolve().parents[1])}
     for setting, pair, n in _tasks(sizes):
         folder = data / "datasets" / ("paper" if setting == "paper" else "")
         train = load_dataset(folder / f"{pair}-train-n250-seed20250.parquet")
@@ -94,7 +82,7 @@ def _child(data: Path, sizes: list[int]) -> dict:
             r2 = {str(r.output): float(r.r2) for r in rows.itertuples()}
             extra = {"digest": hashlib.sha256(rows["r2"].to_numpy().tobytes()).hexdigest()[:16]}
         out["fits"][f"{setting}/{pair}/{n}"] = {"cpu_s": cpu, "r2": r2, **extra}
-    out["lu_s_after"] = _lu_reference()
+    out["lu_s_after"] = lu_reference(20)
     return out
 
 

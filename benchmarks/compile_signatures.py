@@ -43,6 +43,7 @@ if ARGS is not None:  # before numba is imported
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
+from bench_lubricated_loop import StandInFilm  # noqa: E402  (benchmarks/, the script's folder)
 from numba.core import event  # noqa: E402
 
 
@@ -65,18 +66,6 @@ class CompileLog(event.Listener):
         self.records.append({"kernel": f"{disp.py_func.__module__}.{disp.py_func.__name__}",
                              "args": str(ev.data.get("args")), "cpu_s": total - nested,
                              "top_level": not self.stack})
-
-
-class StandInFilm:
-    """h_c ~ u_e^0.7 w^-0.13 R^0.43 [m] and friction 0.04 w tanh(srr / 0.02) [N/m] (bench_lubricated_loop.py)."""
-
-    def __init__(self, box):
-        self.box_ = box
-
-    def predict(self, X):
-        R, srr, u_e, w = np.asarray(X, dtype=float).T
-        h = 1e-7 * (u_e / 5.0) ** 0.7 * (w / 1e5) ** -0.13 * (R / 0.01) ** 0.43
-        return np.column_stack([h, 0.04 * w * np.tanh(srr / 0.02)])
 
 
 class PowerRate:

@@ -320,18 +320,24 @@ def _start_cell(w, w0, fexp, m, top):
 
 
 @nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _closing_flank(fh0, tm, i, i1, f, c_drive, c_back):
+    """The film of the lightest tabulated load at the pair's x cell, h_n [m], the flank that closes (1 drive, -1
+    back, 0 neither: no contact) and its approach c0 [m] (c_back where neither closes): the first test of
+    :func:`_film_solve` and :func:`_walk_pair`."""
+    h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
+    if c_drive + h_n <= 0.0:
+        return h_n, (0 if c_back + h_n <= 0.0 else -1), c_back
+    return h_n, 1, c_drive
+
+
+@nb.njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _film_solve(film, fh0, fnode, fexp, tm, m, i, i1, f, dlw, nw, k, c_drive, c_back, n, series=False):
     """:func:`_film_read` with the walk starting at cell ``n`` (:func:`_start_cell` of the previous step's load,
     which the kernel computes once per step for its four stages); returns what it returns. ``series``: the cell's
     root by :func:`_cell_series` (no exponential, no square root) instead of :func:`_cell_root`."""
-    h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
-    flank = 1
-    c0 = c_drive
-    if c0 + h_n <= 0.0:
-        flank = -1
-        c0 = c_back
-        if c0 + h_n <= 0.0:
-            return 0.0, 0, 0.0, 0
+    h_n, flank, c0 = _closing_flank(fh0, tm, i, i1, f, c_drive, c_back)
+    if flank == 0:
+        return 0.0, 0, 0.0, 0
     kinv = 1.0 / k
     top = nw - 1
     if n > 0:
@@ -443,15 +449,10 @@ def _walk_pair(sf, si, slot, film, fh0, fnode, tm, m, i, i1, f, nw, k, c_drive, 
     so the same cell except where a node's test is within rounding of equality (where both cells give the same
     force)."""
     si[0, slot] = i
-    h_n = fh0[tm, i] * (1 - f) + fh0[tm, i1] * f
-    flank = 1
-    c0 = c_drive
-    if c0 + h_n <= 0.0:
-        flank = -1
-        c0 = c_back
-        if c0 + h_n <= 0.0:
-            si[2, slot] = 0
-            return r
+    h_n, flank, c0 = _closing_flank(fh0, tm, i, i1, f, c_drive, c_back)
+    if flank == 0:
+        si[2, slot] = 0
+        return r
     si[3, slot] = flank
     top = nw - 1
     if 0 < n < top - 1:  # the walk's usual end, a cell below, this one or one above, without branches
